@@ -1,0 +1,137 @@
+//! Recursive Newton-Euler inverse dynamics with an arbitrary apparent gravity vector.
+//!
+//! All quantities are propagated in the base frame (the DH frames' origins and `z` axes
+//! come from forward kinematics); moments are taken about each joint's axis origin.
+//! The apparent gravity `g_app` (base frame, m/s²) is gravity minus the base's linear
+//! acceleration (2.2.2): it enters as a fictitious base acceleration `−g_app`, so the same
+//! function compensates gravity and translational ship motion.
+
+use nalgebra::Vector3;
+
+use crate::{forward_kinematics, Data, DimensionError, JointKind, Model};
+
+/// Inverse dynamics `τ = M(q)q̈ + C(q,q̇)q̇ + g(q)`, written to `data.tau`.
+///
+/// `gravity_base` is the apparent gravity vector in the base frame (e.g. `(0, 0, −9.81)`);
+/// `g(q)` is the torque that holds the arm still against it. Allocation-free.
+///
+/// ```
+/// use heavylift_model::{builtin, rnea, Data};
+/// use nalgebra::Vector3;
+/// let model = builtin("heavy-lift-light").unwrap();
+/// let mut data = Data::new(&model);
+/// let q = [0.0, -1.2, 1.1, 0.8, 0.5, 0.3];
+/// rnea(&model, &mut data, &q, &[0.0; 6], &[0.0; 6], &Vector3::new(0.0, 0.0, -9.81)).unwrap();
+/// assert!(data.tau[1].abs() > 100.0); // joint 2 carries the arm
+/// ```
+pub fn rnea(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    gravity_base: &Vector3<f64>,
+) -> Result<(), DimensionError> {
+    let n = model.dof();
+    DimensionError::check("qd", qd.len(), n)?;
+    DimensionError::check("qdd", qdd.len(), n)?;
+    forward_kinematics(model, data, q)?;
+    rnea_after_fk(model, data, qd, qdd, gravity_base);
+    Ok(())
+}
+
+/// RNEA assuming `data.frames` already holds the kinematics at the same `q`.
+pub(crate) fn rnea_after_fk(
+    model: &Model,
+    data: &mut Data,
+    qd: &[f64],
+    qdd: &[f64],
+    gravity_base: &Vector3<f64>,
+) {
+    let n = model.dof();
+    data.omega[0] = Vector3::zeros();
+    data.domega[0] = Vector3::zeros();
+    data.acc[0] = -gravity_base;
+    // Forward pass: velocities and accelerations of each body, base frame.
+    for i in 0..n {
+        let joint = &model.joints[i];
+        let parent = &data.frames[i];
+        let z: Vector3<f64> = parent.rotation.matrix().column(2).into_owned();
+        let p = data.frames[i + 1].translation.vector - parent.translation.vector;
+        let (w_prev, dw_prev, a_prev) = (data.omega[i], data.domega[i], data.acc[i]);
+        let (ang_rate, lin_rate) = match joint.kind {
+            JointKind::Revolute => (1.0, 0.0),
+            JointKind::Prismatic => (0.0, 1.0),
+            JointKind::Screw { pitch } => (1.0, pitch),
+        };
+        let w = w_prev + z * (ang_rate * qd[i]);
+        let dw = dw_prev + z * (ang_rate * qdd[i]) + w_prev.cross(&z) * (ang_rate * qd[i]);
+        // Acceleration of the parent-axis origin point carried by body i is a_prev
+        // (it is fixed in the parent); the sliding part adds along z.
+        let mut a = a_prev + dw.cross(&p) + w.cross(&w.cross(&p));
+        if lin_rate != 0.0 {
+            a += z * (lin_rate * qdd[i]) + w.cross(&z) * (2.0 * lin_rate * qd[i]);
+        }
+        data.omega[i + 1] = w;
+        data.domega[i + 1] = dw;
+        data.acc[i + 1] = a;
+    }
+    // Backward pass: forces (base frame) and moments about each joint's axis origin.
+    let mut f_next = Vector3::zeros();
+    let mut n_next = Vector3::zeros();
+    for i in (0..n).rev() {
+        let body = &model.bodies[i];
+        let frame = &data.frames[i + 1];
+        let origin = frame.translation.vector;
+        let rot = frame.rotation.matrix();
+        let r = rot * body.com; // COM relative to this frame's origin, base frame
+        let w = data.omega[i + 1];
+        let dw = data.domega[i + 1];
+        let a_c = data.acc[i + 1] + dw.cross(&r) + w.cross(&w.cross(&r));
+        let inertia = rot * body.inertia_com * rot.transpose();
+        let force = a_c * body.mass;
+        let torque = inertia * dw + w.cross(&(inertia * w));
+        let axis_origin = data.frames[i].translation.vector;
+        let c = origin + r - axis_origin;
+        let d = origin - axis_origin;
+        let f = force + f_next;
+        let m = torque + n_next + c.cross(&force) + d.cross(&f_next);
+        let z: Vector3<f64> = data.frames[i].rotation.matrix().column(2).into_owned();
+        data.tau[i] = match model.joints[i].kind {
+            JointKind::Revolute => m.dot(&z),
+            JointKind::Prismatic => f.dot(&z),
+            JointKind::Screw { pitch } => m.dot(&z) + pitch * f.dot(&z),
+        };
+        data.force[i] = f;
+        data.moment[i] = m;
+        // Moment about the parent's axis origin is obtained next iteration by shifting.
+        f_next = f;
+        n_next = m;
+    }
+}
+
+/// Gravity torques `g(q)` for the apparent gravity `gravity_base` (base frame), written to
+/// `data.gravity_torque`: the joint torques that hold the arm still (2.2.2, App. D).
+/// Allocation-free.
+pub fn gravity_torques(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    gravity_base: &Vector3<f64>,
+) -> Result<(), DimensionError> {
+    let n = model.dof();
+    forward_kinematics(model, data, q)?;
+    data.tmp.fill(0.0);
+    // Reuse RNEA with zero velocity and acceleration.
+    let zeros = [0.0; 16];
+    if n > zeros.len() {
+        return Err(DimensionError {
+            what: "dof (max 16)",
+            got: n,
+            expected: zeros.len(),
+        });
+    }
+    rnea_after_fk(model, data, &zeros[..n], &zeros[..n], gravity_base);
+    data.gravity_torque.copy_from(&data.tau);
+    Ok(())
+}
