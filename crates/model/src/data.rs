@@ -25,19 +25,19 @@ pub struct Data {
     pub jacobian_base: DMatrix<f64>,
     /// The same Jacobian expressed in the endpoint frame (eq. 2.13), 6 × n.
     pub jacobian_endpoint: DMatrix<f64>,
-    /// Joint torques from [`crate::rnea`], n (N·m or N).
+    /// Joint torques from [`crate::rnea()`], n (N·m or N).
     pub tau: DVector<f64>,
     /// Gravity torques from [`crate::gravity_torques`]: the torque that holds the arm still
     /// against the apparent gravity, n.
     pub gravity_torque: DVector<f64>,
     /// Nonlinear effects `h(q, q̇) = C(q, q̇)q̇ + g(q)` from [`crate::forward_dynamics`], n.
     pub nle: DVector<f64>,
-    /// Joint-space mass matrix from [`crate::crba`], n × n (symmetric, full).
+    /// Joint-space mass matrix from [`crate::crba()`], n × n (symmetric, full).
     pub mass_matrix: DMatrix<f64>,
     /// Joint accelerations from [`crate::forward_dynamics`], n.
     pub qdd: DVector<f64>,
     /// Effective joint inertia (eq. 2.8): the inertia of the links beyond each joint about
-    /// that joint, the diagonal of the mass matrix, n. Written by [`crate::crba`].
+    /// that joint, the diagonal of the mass matrix, n. Written by [`crate::crba()`].
     pub effective_inertia: DVector<f64>,
     // ---- scratch (documented for completeness; contents are unspecified between calls)
     /// Angular velocity of each body, base frame.

@@ -57,8 +57,8 @@ pub fn forward_dynamics(
     if !cholesky_into(&data.mass_matrix, &mut data.chol) {
         return Err(DynamicsError::SingularMassMatrix);
     }
-    for i in 0..n {
-        data.qdd[i] = tau[i] - data.nle[i];
+    for ((a, t), h) in data.qdd.iter_mut().zip(tau).zip(data.nle.iter()) {
+        *a = t - h;
     }
     cholesky_solve_in_place(&data.chol, &mut data.qdd);
     Ok(())

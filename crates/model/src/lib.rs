@@ -11,8 +11,8 @@
 //! | [`forward_kinematics`] | `kinematics.rs` | `frames`, `endpoint`, `handle`, `payload_frame` |
 //! | [`jacobians`] | `jacobian.rs` | `jacobian_base` (eq. 2.3), `jacobian_endpoint` (eq. 2.13) |
 //! | [`singularity_measure`] | `jacobian.rs` | returns a dimensionless measure |
-//! | [`rnea`], [`gravity_torques`] | `rnea.rs` | `tau`, `gravity_torque` |
-//! | [`crba`] | `crba.rs` | `mass_matrix`, `effective_inertia` (eq. 2.8) |
+//! | [`rnea()`], [`gravity_torques`] | `rnea.rs` | `tau`, `gravity_torque` |
+//! | [`crba()`] | `crba.rs` | `mass_matrix`, `effective_inertia` (eq. 2.8) |
 //! | [`forward_dynamics`] | `dynamics.rs` | `qdd`, `nle`, `mass_matrix` |
 //! | [`cartesian_inertia`] | `dynamics.rs` | returns Λ (Appendix A 'cinertia'; allocates) |
 //! | [`urdf::to_urdf`] | `urdf.rs` | a URDF string of the same model |

@@ -196,7 +196,7 @@ fn energy_conserved_in_unactuated_frictionless_motion() {
         let e0 = energy(&model, &mut data, &q, &qd);
         let dt = 5e-4;
         let tau = vec![0.0; n];
-        let mut acc = |q: &[f64], qd: &[f64], data: &mut Data| -> Vec<f64> {
+        let acc = |q: &[f64], qd: &[f64], data: &mut Data| -> Vec<f64> {
             forward_dynamics(&model, data, q, qd, &tau, &g()).unwrap();
             data.qdd.iter().copied().collect()
         };

@@ -1,5 +1,5 @@
 //! Shared test helpers: a tiny deterministic random generator and sampling in joint limits.
-#![allow(dead_code)]
+#![allow(dead_code, missing_docs)]
 
 use heavylift_model::Model;
 

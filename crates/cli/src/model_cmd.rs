@@ -1,0 +1,161 @@
+//! `heavylift model`: kinematics and dynamics of a robot at one configuration.
+
+use std::process::ExitCode;
+
+use clap::Args;
+use heavylift_model::{
+    cartesian_inertia, crba, gravity_torques, jacobians, load, rnea, singularity_measure, Data,
+    Model,
+};
+use nalgebra::{DMatrix, Vector3};
+use serde_json::{json, Value};
+
+/// Arguments of `heavylift model`.
+#[derive(Args, Debug)]
+pub struct ModelArgs {
+    /// Robot: a built-in name (heavy-lift-light, heavy-lift-heavy, adept-one) or a path to a TOML file.
+    pub robot: String,
+    /// Joint positions, comma separated (rad, or m for prismatic joints). Default: mid-range.
+    #[arg(long, allow_hyphen_values = true)]
+    pub q: Option<String>,
+    /// Joint velocities, comma separated (rad/s, m/s). With --qdd, adds `inverse_dynamics`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub qd: Option<String>,
+    /// Joint accelerations, comma separated (rad/s², m/s²).
+    #[arg(long, allow_hyphen_values = true)]
+    pub qdd: Option<String>,
+    /// Apparent gravity in the base frame, m/s² (default: the robot file's, 0,0,-9.81).
+    #[arg(long, allow_hyphen_values = true)]
+    pub gravity: Option<String>,
+    /// Print one JSON object.
+    #[arg(long, conflicts_with = "urdf")]
+    pub json: bool,
+    /// Print the URDF of the model (payload as a fixed link) instead.
+    #[arg(long)]
+    pub urdf: bool,
+}
+
+fn parse_list(what: &str, s: &str, n: usize) -> Result<Vec<f64>, String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|x| x.trim().parse::<f64>()).collect();
+    let v = v.map_err(|_| format!("--{what}: `{s}` is not a comma-separated list of numbers"))?;
+    if v.len() != n {
+        return Err(format!("--{what}: expected {n} values, got {}", v.len()));
+    }
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("--{what}: values must be finite"));
+    }
+    Ok(v)
+}
+
+fn matrix_rows(m: &DMatrix<f64>) -> Value {
+    json!((0..m.nrows())
+        .map(|r| (0..m.ncols()).map(|c| m[(r, c)]).collect::<Vec<_>>())
+        .collect::<Vec<_>>())
+}
+
+fn pose_rows(p: &heavylift_model::Pose) -> Value {
+    let h = p.to_homogeneous();
+    json!((0..4)
+        .map(|r| (0..4).map(|c| h[(r, c)]).collect::<Vec<_>>())
+        .collect::<Vec<_>>())
+}
+
+/// The JSON object of `heavylift model --json`.
+pub fn model_json(
+    model: &Model,
+    q: &[f64],
+    qd: Option<&[f64]>,
+    qdd: Option<&[f64]>,
+    g: &Vector3<f64>,
+) -> Result<Value, String> {
+    let n = model.dof();
+    let mut data = Data::new(model);
+    jacobians(model, &mut data, q).map_err(|e| e.to_string())?;
+    let sing = singularity_measure(model, &mut data);
+    gravity_torques(model, &mut data, q, g).map_err(|e| e.to_string())?;
+    crba(model, &mut data, q).map_err(|e| e.to_string())?;
+    let mut out = json!({
+        "robot": model.name,
+        "dof": n,
+        "q": q,
+        "gravity_base": [g[0], g[1], g[2]],
+        "endpoint_pose": pose_rows(&data.endpoint),
+        "handle_pose": pose_rows(&data.handle),
+        "payload_frame_pose": pose_rows(&data.payload_frame),
+        "frames": data.frames.iter().map(pose_rows).collect::<Vec<_>>(),
+        "jacobian_base": matrix_rows(&data.jacobian_base),
+        "jacobian_endpoint": matrix_rows(&data.jacobian_endpoint),
+        "mass_matrix": matrix_rows(&data.mass_matrix),
+        "gravity_torque": data.gravity_torque.as_slice(),
+        "effective_inertia": data.effective_inertia.as_slice(),
+        "singularity_measure": sing,
+        "near_singularity": sing < model.singularity_threshold,
+        "within_limits": model.within_limits(q),
+    });
+    if let Some(ci) = cartesian_inertia(model, &mut data, q) {
+        out["cartesian_inertia"] = matrix_rows(&ci);
+        out["cartesian_inertia_axes"] = json!(model
+            .task_rows()
+            .iter()
+            .map(|&r| ["vx", "vy", "vz", "wx", "wy", "wz"][r])
+            .collect::<Vec<_>>());
+    }
+    if qd.is_some() || qdd.is_some() {
+        let zeros = vec![0.0; n];
+        let qd = qd.unwrap_or(&zeros);
+        let qdd = qdd.unwrap_or(&zeros);
+        rnea(model, &mut data, q, qd, qdd, g).map_err(|e| e.to_string())?;
+        out["qd"] = json!(qd);
+        out["qdd"] = json!(qdd);
+        out["inverse_dynamics"] = json!(data.tau.as_slice());
+    }
+    Ok(out)
+}
+
+/// Run `heavylift model`.
+pub fn run(args: &ModelArgs) -> Result<ExitCode, String> {
+    let model = load(&args.robot).map_err(|e| e.to_string())?;
+    if args.urdf {
+        print!("{}", heavylift_model::urdf::to_urdf(&model));
+        return Ok(ExitCode::SUCCESS);
+    }
+    let n = model.dof();
+    let q = match &args.q {
+        Some(s) => parse_list("q", s, n)?,
+        None => model
+            .joints
+            .iter()
+            .map(|j| 0.5 * (j.lower + j.upper))
+            .collect(),
+    };
+    let qd = args
+        .qd
+        .as_deref()
+        .map(|s| parse_list("qd", s, n))
+        .transpose()?;
+    let qdd = args
+        .qdd
+        .as_deref()
+        .map(|s| parse_list("qdd", s, n))
+        .transpose()?;
+    let g = match &args.gravity {
+        Some(s) => Vector3::from_vec(parse_list("gravity", s, 3)?),
+        None => model.gravity,
+    };
+    if !model.within_limits(&q) {
+        eprintln!("warning: q is outside the joint limits of {}", model.name);
+    }
+    let out = model_json(&model, &q, qd.as_deref(), qdd.as_deref(), &g)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string(&out).map_err(|e| e.to_string())?
+        );
+    } else {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,244 @@
+//! Experiment configuration: the embedded TOML, `--set key=value` overrides by dotted path,
+//! and typed deserialisation with errors that name the key.
+
+use serde::de::DeserializeOwned;
+use toml::{Table, Value};
+
+/// A problem with an experiment's configuration or an override.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// `--set` named a key the experiment does not have.
+    #[error("unknown parameter `{key}` (see `heavylift show {experiment}` for the parameters)")]
+    UnknownKey {
+        /// The dotted key.
+        key: String,
+        /// The experiment.
+        experiment: String,
+    },
+    /// `--set` gave a value that does not parse as the parameter's type.
+    #[error("bad value for `{key}`: `{value}` is not a valid {expected}")]
+    BadValue {
+        /// The dotted key.
+        key: String,
+        /// The value given.
+        value: String,
+        /// The type expected.
+        expected: String,
+    },
+    /// `--set` was not of the form `key=value`.
+    #[error("override `{0}` is not of the form key=value")]
+    Malformed(String),
+    /// The (possibly overridden) configuration does not fit the experiment's schema, or fails
+    /// validation.
+    #[error("parameter `{key}`: {problem}")]
+    Invalid {
+        /// The dotted key (or `(experiment)`).
+        key: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The embedded TOML does not parse (a bug, caught by tests).
+    #[error("experiment file does not parse: {0}")]
+    Parse(String),
+}
+
+/// An experiment's configuration: the TOML table after overrides.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentConfig {
+    /// Experiment name.
+    pub name: String,
+    /// The table.
+    pub table: Table,
+}
+
+impl ExperimentConfig {
+    /// Parse an experiment's TOML.
+    pub fn parse(name: &str, text: &str) -> Result<Self, ConfigError> {
+        let table: Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        Ok(Self {
+            name: name.to_string(),
+            table,
+        })
+    }
+
+    /// Apply one `key=value` override.
+    pub fn set(&mut self, assignment: &str) -> Result<(), ConfigError> {
+        let (key, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| ConfigError::Malformed(assignment.to_string()))?;
+        apply_override(&mut self.table, key.trim(), value.trim(), &self.name)
+    }
+
+    /// The TOML text of the configuration (for `show` and for recording).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(&self.table).unwrap_or_default()
+    }
+
+    /// Deserialise the table (without the `thesis` section and the descriptive keys) into the
+    /// experiment's parameter type.
+    pub fn typed<P: DeserializeOwned>(&self) -> Result<P, ConfigError> {
+        let mut t = self.table.clone();
+        for k in [
+            "name",
+            "section",
+            "title",
+            "description",
+            "thesis",
+            "figures",
+        ] {
+            t.remove(k);
+        }
+        P::deserialize(Value::Table(t)).map_err(|e| ConfigError::Invalid {
+            key: "(experiment)".into(),
+            problem: e.to_string().trim().replace('\n', " "),
+        })
+    }
+
+    /// The `seed` parameter (0 when absent).
+    pub fn seed(&self) -> u64 {
+        self.table
+            .get("seed")
+            .and_then(Value::as_integer)
+            .map(|v| v as u64)
+            .unwrap_or(0)
+    }
+}
+
+/// Set `key` (dotted path) in `table` to `raw`, parsed as the type of the existing value.
+pub fn apply_override(
+    table: &mut Table,
+    key: &str,
+    raw: &str,
+    experiment: &str,
+) -> Result<(), ConfigError> {
+    let unknown = || ConfigError::UnknownKey {
+        key: key.to_string(),
+        experiment: experiment.to_string(),
+    };
+    if key.is_empty() || key.starts_with("thesis.") || key == "thesis" {
+        return Err(unknown());
+    }
+    let mut parts = key.split('.').peekable();
+    let mut cur = table;
+    loop {
+        let part = parts.next().ok_or_else(unknown)?;
+        if parts.peek().is_none() {
+            let slot = cur.get_mut(part).ok_or_else(unknown)?;
+            let bad = |expected: &str| ConfigError::BadValue {
+                key: key.to_string(),
+                value: raw.to_string(),
+                expected: expected.to_string(),
+            };
+            let new = match slot {
+                Value::Float(_) => {
+                    let v: f64 = raw.parse().map_err(|_| bad("number"))?;
+                    if !v.is_finite() {
+                        return Err(bad("finite number"));
+                    }
+                    Value::Float(v)
+                }
+                Value::Integer(_) => match raw.parse::<i64>() {
+                    Ok(v) => Value::Integer(v),
+                    Err(_) => return Err(bad("integer")),
+                },
+                Value::Boolean(_) => {
+                    Value::Boolean(raw.parse().map_err(|_| bad("boolean (true/false)"))?)
+                }
+                Value::String(_) => Value::String(raw.trim_matches('"').to_string()),
+                Value::Array(existing) => {
+                    let parsed: Value = format!("v = {raw}")
+                        .parse::<Table>()
+                        .ok()
+                        .and_then(|mut t| t.remove("v"))
+                        .ok_or_else(|| bad("array, e.g. [1.0, 2.0]"))?;
+                    match (&parsed, existing.first()) {
+                        (Value::Array(a), Some(first)) if a.iter().all(|x| same_kind(x, first)) => {
+                            parsed
+                        }
+                        (Value::Array(_), None) => parsed,
+                        _ => return Err(bad("array of the same element type")),
+                    }
+                }
+                Value::Table(_) => {
+                    return Err(bad("value (this key is a table: set one of its fields)"))
+                }
+                Value::Datetime(_) => return Err(bad("datetime")),
+            };
+            *slot = new;
+            return Ok(());
+        }
+        cur = match cur.get_mut(part) {
+            Some(Value::Table(t)) => t,
+            _ => return Err(unknown()),
+        };
+    }
+}
+
+fn same_kind(a: &Value, b: &Value) -> bool {
+    matches!(
+        (a, b),
+        (Value::Float(_), Value::Float(_))
+            | (Value::Float(_), Value::Integer(_))
+            | (Value::Integer(_), Value::Float(_))
+            | (Value::Integer(_), Value::Integer(_))
+            | (Value::Boolean(_), Value::Boolean(_))
+            | (Value::String(_), Value::String(_))
+            | (Value::Array(_), Value::Array(_))
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const T: &str = "name = \"x\"\nseed = 1\ngain = 2.0\non = true\nv = [1.0, 2.0]\n[plant]\nstiffness = 3.0\n[thesis]\na = 1.0\n";
+
+    #[test]
+    fn overrides_by_dotted_path() {
+        let mut c = ExperimentConfig::parse("x", T).unwrap();
+        c.set("plant.stiffness=5e3").unwrap();
+        c.set("gain = 4").unwrap();
+        c.set("on=false").unwrap();
+        c.set("seed=9").unwrap();
+        c.set("v=[3.0, 4.5]").unwrap();
+        assert_eq!(c.table["plant"]["stiffness"].as_float(), Some(5e3));
+        assert_eq!(c.table["gain"].as_float(), Some(4.0));
+        assert_eq!(c.seed(), 9);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let mut c = ExperimentConfig::parse("x", T).unwrap();
+        let e = c.set("plant.stifness=1").unwrap_err();
+        assert!(e.to_string().contains("plant.stifness"), "{e}");
+        let e = c.set("gain=abc").unwrap_err();
+        assert!(
+            e.to_string().contains("gain") && e.to_string().contains("abc"),
+            "{e}"
+        );
+        let e = c.set("gain=inf").unwrap_err();
+        assert!(e.to_string().contains("finite"));
+        assert!(matches!(
+            c.set("seed=1.5").unwrap_err(),
+            ConfigError::BadValue { .. }
+        ));
+        assert!(matches!(
+            c.set("nokey").unwrap_err(),
+            ConfigError::Malformed(_)
+        ));
+        assert!(matches!(
+            c.set("thesis.a=2").unwrap_err(),
+            ConfigError::UnknownKey { .. }
+        ));
+        assert!(matches!(
+            c.set("plant=2").unwrap_err(),
+            ConfigError::BadValue { .. }
+        ));
+        assert!(matches!(
+            c.set("v=[true]").unwrap_err(),
+            ConfigError::BadValue { .. }
+        ));
+    }
+}
