@@ -17,6 +17,7 @@
 
 pub mod config;
 pub mod experiments;
+pub mod metrics;
 pub mod outcome;
 pub mod output;
 pub mod plot;

@@ -32,6 +32,7 @@ pub mod crba;
 pub mod data;
 pub mod dynamics;
 pub mod friction;
+pub mod io;
 pub mod jacobian;
 pub mod kinematics;
 pub mod linalg;
@@ -41,6 +42,7 @@ pub mod robot;
 pub mod urdf;
 
 pub use crba::crba;
+pub use io::{Commands, Hardware, Measurements, Wrench};
 pub use data::Data;
 pub use dynamics::{cartesian_inertia, forward_dynamics, DynamicsError};
 pub use jacobian::{jacobians, singularity_measure};
