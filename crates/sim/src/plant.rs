@@ -1,0 +1,854 @@
+//! The plant: the manipulator's rigid-body dynamics with actuators, joint friction with true
+//! sticking, ship motion, payload contact and sensors, behind the [`Hardware`] interface.
+//!
+//! # The step pipeline (after MuJoCo)
+//!
+//! [`Plant::step`] advances the state by one physics step `dt` in these stages:
+//!
+//! 1. **position** — forward kinematics and the endpoint Jacobian at `q`;
+//! 2. **environment** — ship motion at `t` (apparent gravity in the base frame); payload pose
+//!    and twist; penalty contact wrench on the payload ([`ContactModel::step`]), mapped to
+//!    joint forces `qfrc_contact = Jᵀ·W` at the endpoint;
+//! 3. **actuation** — each actuator's transmission row `G_k` (how its motor-shaft speed
+//!    depends on `q̇`); motor torques map to joint forces `qfrc_actuator = Gᵀ·τ_motor`
+//!    (heavy-lift joints 1-2 through the base actuator geometry of eq. 2.5 and the roller
+//!    screw of eq. 2.7; joint 3 through its screw; direct drive elsewhere);
+//! 4. **acceleration** — `M(q)`, the bias `h(q, q̇)` and the friction-free acceleration
+//!    (forward dynamics, [`heavylift_model::forward_dynamics`]);
+//! 5. **friction** — every actuator is a friction element with velocity `v_k = G_k q̇` and
+//!    a friction law (Table 23 / 24, the AdeptOne's). Friction is solved *implicitly* at the
+//!    velocity level with projected Gauss-Seidel: an element whose end-of-step velocity
+//!    would be zero sticks as long as the force holding it stays within its breakaway level
+//!    (`|f| ≤ F(0)`), otherwise it slides with the kinetic level. This gives true sticking
+//!    (a stuck joint does not creep), no chatter around zero velocity, and never creates
+//!    energy;
+//! 6. **integrate** — semi-implicit Euler (`q̇ += dt·q̈`, `q += dt·q̇`).
+//!
+//! Sensors are sampled when [`Hardware::read`] is called. Everything is preallocated in
+//! [`Plant::new`]; a step allocates nothing, never panics, and is deterministic.
+//!
+//! Written by hand because no crate offers multibody forward dynamics with joint-level
+//! Coulomb sticking on top of our own model; the linear algebra is on preallocated nalgebra
+//! buffers.
+
+use heavylift_control::base_actuators::{BaseActuatorParams, BaseActuators};
+use heavylift_model::friction::{FrictionInput, FrictionLaw};
+use heavylift_model::io::{Commands, Hardware, Measurements, Wrench as IoWrench};
+use heavylift_model::linalg::{cholesky_into, cholesky_solve_in_place};
+use heavylift_model::{forward_dynamics, jacobians, Data, Model};
+use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::contact::{ContactModel, ContactOutput, PayloadState};
+use crate::error::{ConfigError, StepError as ContactStepError};
+use crate::ship::{BaseMotion, ShipMotion, ShipMotionParams};
+
+/// How the actuators drive the joints.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ActuationParams {
+    /// One motor per joint, motor torque = joint torque (AdeptOne; heavy-lift joints 4-6).
+    Direct,
+    /// The heavy-lift arrangement: actuators 0 and 1 are the right and left base linear
+    /// actuators driving joints 1 and 2 (eq. 2.5), actuator 2 the joint-3 linear actuator,
+    /// actuators 3-5 direct-drive motors on joints 4-6. Linear actuators are roller screws
+    /// driven by gear motors (eq. 2.7).
+    HeavyLift {
+        /// Roller-screw lead `L`, m per screw revolution. Range > 0. Default 0.01 (thesis
+        /// silent; a plausible roller-screw lead).
+        lead_m: f64,
+        /// Gear ratio `R_g` (motor revolutions per screw revolution). Range > 0. Default 5
+        /// (thesis silent).
+        gear_ratio: f64,
+        /// Base actuator geometry (shared with the controller).
+        base: BaseActuatorParams,
+    },
+}
+
+impl ActuationParams {
+    /// The heavy-lift default (lead 0.01 m, ratio 5, default base geometry).
+    pub fn heavy_lift() -> Self {
+        ActuationParams::HeavyLift { lead_m: 0.01, gear_ratio: 5.0, base: BaseActuatorParams::default() }
+    }
+
+    /// Motor-shaft speed per unit actuator speed, rad/m (`2π·R_g/L`), for linear actuators.
+    pub fn shaft_rad_per_m(&self) -> f64 {
+        match self {
+            ActuationParams::Direct => 1.0,
+            ActuationParams::HeavyLift { lead_m, gear_ratio, .. } => 2.0 * std::f64::consts::PI * gear_ratio / lead_m,
+        }
+    }
+}
+
+/// Joint friction of the plant: one law per actuator, with a scale and a slow drift.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantFrictionParams {
+    /// Turn all joint friction off (the "frictionless" runs).
+    pub enabled: bool,
+    /// One law per actuator (heavy-lift: Table 23 for actuators 0-2 in motor-shaft
+    /// coordinates, Table 24 for joints 4-6; AdeptOne: chapter 4 laws).
+    pub laws: Vec<FrictionLaw>,
+    /// Multiplier of each law, dimensionless, ≥ 0. Default 1.
+    pub scale: Vec<f64>,
+    /// Linear drift of each multiplier, 1/s: the multiplier at time `t` is
+    /// `scale·(1 + drift_per_s·t)` (wear, temperature; e.g. 0.3/60 for +30 % per minute).
+    /// Default 0.
+    pub drift_per_s: Vec<f64>,
+}
+
+impl PlantFrictionParams {
+    /// No friction on `n` actuators.
+    pub fn none(n: usize) -> Self {
+        Self { enabled: false, laws: vec![FrictionLaw::None; n], scale: vec![1.0; n], drift_per_s: vec![0.0; n] }
+    }
+}
+
+/// Sensor imperfections (all off by default, as the thesis's assumption 2 of 3.1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlantSensorParams {
+    /// Seed of the sensor noise generator.
+    pub seed: u64,
+    /// Encoder resolution, rad (or m) per count; 0 = ideal. Range ≥ 0. Default 0.
+    pub encoder_resolution: f64,
+    /// Standard deviation of force-sensor noise (both F/T sensors), N. Default 0.
+    pub force_noise_n: f64,
+    /// Standard deviation of torque noise (both F/T sensors), N·m. Default 0.
+    pub torque_noise_nm: f64,
+    /// Standard deviation of load-cell noise, N. Default 0.
+    pub load_cell_noise_n: f64,
+    /// Standard deviation of accelerometer noise, m/s². Default 0.
+    pub accelerometer_noise: f64,
+}
+
+impl Default for PlantSensorParams {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            encoder_resolution: 0.0,
+            force_noise_n: 0.0,
+            torque_noise_nm: 0.0,
+            load_cell_noise_n: 0.0,
+            accelerometer_noise: 0.0,
+        }
+    }
+}
+
+/// Every parameter of the plant.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantParams {
+    /// Physics step, s. Range (0, 0.01]. Default 5e-4 (two steps per 1 kHz control period).
+    pub physics_dt_s: f64,
+    /// Actuation.
+    pub actuation: ActuationParams,
+    /// Joint friction.
+    pub friction: PlantFrictionParams,
+    /// Ship motion (None: a fixed base with gravity (0, 0, −9.81)).
+    pub ship: Option<ShipMotionParams>,
+    /// Sensors.
+    pub sensors: PlantSensorParams,
+    /// Velocity below which a friction element counts as at rest when reporting
+    /// `stuck`, rad/s or m/s (motor shaft for linear actuators). Default 1e-9.
+    pub rest_velocity: f64,
+    /// Apply the user's handle wrench physically to the robot as well as to the handle
+    /// sensor. Default false (the full-scale simulations of 3.1 neglect it).
+    pub apply_handle_wrench: bool,
+}
+
+impl PlantParams {
+    /// Defaults for a robot: heavy-lift actuation and friction (Tables 23-24) for the
+    /// heavy-lift models, direct drive and no friction otherwise.
+    pub fn for_model(model: &Model) -> Self {
+        let n = model.dof();
+        let heavy = model.name.starts_with("heavy-lift") && n == 6;
+        let (actuation, friction) = if heavy {
+            use heavylift_model::friction::{LoadDependentFriction, MotorTorqueFriction};
+            (
+                ActuationParams::heavy_lift(),
+                PlantFrictionParams {
+                    enabled: true,
+                    laws: vec![
+                        FrictionLaw::LoadDependent(LoadDependentFriction::right_base()),
+                        FrictionLaw::LoadDependent(LoadDependentFriction::left_base()),
+                        FrictionLaw::LoadDependent(LoadDependentFriction::joint3()),
+                        FrictionLaw::MotorTorque(MotorTorqueFriction::joint4()),
+                        FrictionLaw::MotorTorque(MotorTorqueFriction::joint5()),
+                        FrictionLaw::MotorTorque(MotorTorqueFriction::joint6()),
+                    ],
+                    scale: vec![1.0; n],
+                    drift_per_s: vec![0.0; n],
+                },
+            )
+        } else {
+            (ActuationParams::Direct, PlantFrictionParams::none(n))
+        };
+        Self {
+            physics_dt_s: 5e-4,
+            actuation,
+            friction,
+            ship: None,
+            sensors: PlantSensorParams::default(),
+            rest_velocity: 1e-9,
+            apply_handle_wrench: false,
+        }
+    }
+
+    /// Check every field against `model`.
+    pub fn validate(&self, model: &Model) -> Result<(), ConfigError> {
+        let n = model.dof();
+        let bad = |name: &'static str, reason: String| ConfigError::InvalidParameter { name, reason };
+        if !(self.physics_dt_s.is_finite() && self.physics_dt_s > 0.0 && self.physics_dt_s <= 0.01) {
+            return Err(bad("physics_dt_s", format!("must be in (0, 0.01] s, got {}", self.physics_dt_s)));
+        }
+        let f = &self.friction;
+        if f.laws.len() != n || f.scale.len() != n || f.drift_per_s.len() != n {
+            return Err(bad("friction", format!("laws, scale and drift_per_s need {n} entries (one per actuator)")));
+        }
+        for l in &f.laws {
+            l.validate().map_err(|e| bad("friction.laws", e.to_string()))?;
+        }
+        if f.scale.iter().chain(&f.drift_per_s).any(|v| !v.is_finite()) || f.scale.iter().any(|v| *v < 0.0) {
+            return Err(bad("friction.scale", "scales must be finite and ≥ 0, drifts finite".into()));
+        }
+        if let ActuationParams::HeavyLift { lead_m, gear_ratio, base } = &self.actuation {
+            if n != 6 {
+                return Err(bad("actuation", "heavy-lift actuation needs a 6-joint robot".into()));
+            }
+            if !(lead_m.is_finite() && *lead_m > 0.0 && gear_ratio.is_finite() && *gear_ratio > 0.0) {
+                return Err(bad("actuation", "lead_m and gear_ratio must be finite and > 0".into()));
+            }
+            base.validate().map_err(|e| bad("actuation.base", e.to_string()))?;
+        }
+        if let Some(s) = &self.ship {
+            s.validate()?;
+        }
+        let s = &self.sensors;
+        if [s.encoder_resolution, s.force_noise_n, s.torque_noise_nm, s.load_cell_noise_n, s.accelerometer_noise]
+            .iter()
+            .any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            return Err(bad("sensors", "resolutions and noise levels must be finite and ≥ 0".into()));
+        }
+        if !(self.rest_velocity.is_finite() && self.rest_velocity >= 0.0) {
+            return Err(bad("rest_velocity", "must be finite and ≥ 0".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Why a plant step failed. The state is left as it was before the failing stage.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// The joint state, a command or the dynamics became non-finite.
+    #[error("non-finite plant state (q, q̇ or dynamics)")]
+    NonFinite,
+    /// The mass matrix is not positive definite.
+    #[error("mass matrix not positive definite")]
+    SingularMassMatrix,
+    /// The contact model refused the payload state.
+    #[error("contact: {0}")]
+    Contact(#[from] ContactStepError),
+}
+
+/// Plant state and every preallocated buffer.
+pub struct Plant {
+    model: Model,
+    data: Data,
+    params: PlantParams,
+    base: Option<BaseActuators>,
+    ship: Option<ShipMotion>,
+    contact: Option<ContactModel>,
+    /// Payload contact body pose relative to the endpoint frame.
+    payload_in_endpoint: Isometry3<f64>,
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    time_s: f64,
+    seq: u64,
+    motor_torque: DVector<f64>,
+    brake: bool,
+    handle_wrench: IoWrench,
+    // scratch
+    g_rows: DMatrix<f64>,
+    a_cols: DMatrix<f64>,
+    delassus: DMatrix<f64>,
+    chol: DMatrix<f64>,
+    col: DVector<f64>,
+    qfrc: DVector<f64>,
+    qdd: DVector<f64>,
+    friction_force: DVector<f64>,
+    kinetic: DVector<f64>,
+    breakaway: DVector<f64>,
+    elem_vel: DVector<f64>,
+    elem_acc_free: DVector<f64>,
+    load_force: DVector<f64>,
+    stuck: Vec<bool>,
+    // outputs of the last step
+    base_motion: BaseMotion,
+    last_contact: Option<ContactOutput>,
+    contact_wrench_world: crate::wrench::Wrench,
+    payload_lin_vel_prev: Vector3<f64>,
+    payload_ang_vel_prev: Vector3<f64>,
+    payload_lin_acc: Vector3<f64>,
+    payload_ang_acc: Vector3<f64>,
+    rng: ChaCha8Rng,
+    energy_dissipated_j: f64,
+}
+
+impl std::fmt::Debug for Plant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Plant").field("model", &self.model.name).field("time_s", &self.time_s).finish()
+    }
+}
+
+/// A snapshot of the plant's true state (for metrics and plots; not available to a
+/// controller, which only gets [`Measurements`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrueState<'a> {
+    /// Time, s.
+    pub time_s: f64,
+    /// Joint positions.
+    pub q: &'a [f64],
+    /// Joint velocities.
+    pub qd: &'a [f64],
+    /// Friction force of each element (motor-shaft N·m or joint N·m / N).
+    pub friction: &'a [f64],
+    /// Which elements are stuck.
+    pub stuck: &'a [bool],
+}
+
+impl Plant {
+    /// Build a plant for `model` (the true robot, payload included), optionally with a
+    /// contact model, placed with the payload contact body at `payload_in_endpoint`.
+    pub fn new(
+        model: Model,
+        params: PlantParams,
+        contact: Option<ContactModel>,
+        payload_in_endpoint: Isometry3<f64>,
+    ) -> Result<Self, ConfigError> {
+        params.validate(&model)?;
+        let n = model.dof();
+        let base = match &params.actuation {
+            ActuationParams::HeavyLift { base, .. } => Some(
+                BaseActuators::new(*base)
+                    .map_err(|e| ConfigError::InvalidParameter { name: "actuation.base", reason: e.to_string() })?,
+            ),
+            ActuationParams::Direct => None,
+        };
+        let ship = params.ship.as_ref().map(ShipMotion::new).transpose()?;
+        let gravity = params.ship.as_ref().map(|s| Vector3::from(s.gravity_world)).unwrap_or(model.gravity);
+        let q0: DVector<f64> = DVector::from_iterator(n, model.joints.iter().map(|j| 0.5 * (j.lower + j.upper)));
+        let data = Data::new(&model);
+        let rng = ChaCha8Rng::seed_from_u64(params.sensors.seed);
+        let mut plant = Self {
+            data,
+            base,
+            ship,
+            contact,
+            payload_in_endpoint,
+            q: q0,
+            qd: DVector::zeros(n),
+            time_s: 0.0,
+            seq: 0,
+            motor_torque: DVector::zeros(n),
+            brake: false,
+            handle_wrench: IoWrench::zero(),
+            g_rows: DMatrix::zeros(n, n),
+            a_cols: DMatrix::zeros(n, n),
+            delassus: DMatrix::zeros(n, n),
+            chol: DMatrix::zeros(n, n),
+            col: DVector::zeros(n),
+            qfrc: DVector::zeros(n),
+            qdd: DVector::zeros(n),
+            friction_force: DVector::zeros(n),
+            kinetic: DVector::zeros(n),
+            breakaway: DVector::zeros(n),
+            elem_vel: DVector::zeros(n),
+            elem_acc_free: DVector::zeros(n),
+            load_force: DVector::zeros(n),
+            stuck: vec![false; n],
+            base_motion: BaseMotion::at_rest(0.0, gravity),
+            last_contact: None,
+            contact_wrench_world: crate::wrench::Wrench::zero(),
+            payload_lin_vel_prev: Vector3::zeros(),
+            payload_ang_vel_prev: Vector3::zeros(),
+            payload_lin_acc: Vector3::zeros(),
+            payload_ang_acc: Vector3::zeros(),
+            rng,
+            energy_dissipated_j: 0.0,
+            model,
+            params,
+        };
+        plant.update_base_motion();
+        Ok(plant)
+    }
+
+    /// The true robot model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+
+    /// Set the joint state (positions within limits are the caller's responsibility) and
+    /// reset contact state. Not real-time.
+    pub fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<(), StepError> {
+        let n = self.model.dof();
+        if q.len() != n || qd.len() != n || q.iter().chain(qd).any(|v| !v.is_finite()) {
+            return Err(StepError::NonFinite);
+        }
+        self.q.copy_from_slice(q);
+        self.qd.copy_from_slice(qd);
+        if let Some(c) = &mut self.contact {
+            c.reset();
+        }
+        let _ = jacobians(&self.model, &mut self.data, q);
+        let (v, w) = self.payload_twist();
+        self.payload_lin_vel_prev = v;
+        self.payload_ang_vel_prev = w;
+        Ok(())
+    }
+
+    /// Hold gravity at the initial state: set the motor torques that hold the arm still
+    /// (useful to start a run at rest without a transient). Not real-time.
+    pub fn hold_torques(&mut self) -> DVector<f64> {
+        let g = self.base_motion.apparent_gravity_base;
+        let q: Vec<f64> = self.q.iter().copied().collect();
+        let _ = heavylift_model::gravity_torques(&self.model, &mut self.data, &q, &g);
+        let tau = self.data.gravity_torque.clone();
+        let mut motor = DVector::zeros(self.model.dof());
+        self.fill_transmission();
+        // Solve Gᵀ τ_m = τ for the motor torques.
+        let gt = self.g_rows.transpose();
+        if let Some(sol) = gt.lu().solve(&tau) {
+            motor.copy_from(&sol);
+        }
+        motor
+    }
+
+    /// The user's wrench on the handle, handle frame (read by the handle sensor).
+    pub fn set_handle_wrench(&mut self, w: IoWrench) {
+        self.handle_wrench = if w.is_finite() { w } else { IoWrench::zero() };
+    }
+
+    /// Time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Joint positions.
+    pub fn q(&self) -> &[f64] {
+        self.q.as_slice()
+    }
+
+    /// Joint velocities.
+    pub fn qd(&self) -> &[f64] {
+        self.qd.as_slice()
+    }
+
+    /// The true state (for metrics).
+    pub fn true_state(&self) -> TrueState<'_> {
+        TrueState {
+            time_s: self.time_s,
+            q: self.q.as_slice(),
+            qd: self.qd.as_slice(),
+            friction: self.friction_force.as_slice(),
+            stuck: &self.stuck,
+        }
+    }
+
+    /// The contact output of the last step (None without a contact model).
+    pub fn last_contact(&self) -> Option<&ContactOutput> {
+        self.last_contact.as_ref()
+    }
+
+    /// The contact model.
+    pub fn contact_model(&self) -> Option<&ContactModel> {
+        self.contact.as_ref()
+    }
+
+    /// Endpoint pose in the base frame at the current state.
+    pub fn endpoint_pose(&mut self) -> heavylift_model::Pose {
+        let _ = heavylift_model::forward_kinematics(&self.model, &mut self.data, self.q.as_slice());
+        self.data.endpoint
+    }
+
+    /// Pose of the payload contact body in the base frame at the current state.
+    pub fn payload_pose(&mut self) -> Isometry3<f64> {
+        let e = self.endpoint_pose();
+        to_isometry(&e) * self.payload_in_endpoint
+    }
+
+    /// Energy dissipated by joint friction so far, J.
+    pub fn friction_dissipation_j(&self) -> f64 {
+        self.energy_dissipated_j
+    }
+
+    /// Total mechanical energy of the arm (kinetic + potential in the current apparent
+    /// gravity), J. Not real-time (uses the model's algorithms; allocation-free).
+    pub fn mechanical_energy_j(&mut self) -> f64 {
+        let q = self.q.as_slice();
+        if heavylift_model::crba(&self.model, &mut self.data, q).is_err() {
+            return f64::NAN;
+        }
+        let m = &self.data.mass_matrix;
+        let mut ke = 0.0;
+        for i in 0..self.qd.len() {
+            for j in 0..self.qd.len() {
+                ke += 0.5 * self.qd[i] * m[(i, j)] * self.qd[j];
+            }
+        }
+        let g = self.base_motion.apparent_gravity_base;
+        let mut pe = 0.0;
+        for (i, b) in self.model.bodies().iter().enumerate() {
+            let c = self.data.frames[i + 1] * Point3::from(b.com);
+            pe -= b.mass * g.dot(&c.coords);
+        }
+        ke + pe
+    }
+
+    fn update_base_motion(&mut self) {
+        if let Some(s) = &self.ship {
+            self.base_motion = s.eval(self.time_s);
+        } else {
+            self.base_motion.time_s = self.time_s;
+        }
+    }
+
+    /// Transmission rows `G` (one row per actuator) at the current `q` into `g_rows`.
+    fn fill_transmission(&mut self) {
+        let n = self.model.dof();
+        self.g_rows.fill(0.0);
+        match (&self.params.actuation, &self.base) {
+            (ActuationParams::HeavyLift { .. }, Some(base)) => {
+                let s = self.params.actuation.shaft_rad_per_m();
+                let j = base.length_jacobian(self.q[0], self.q[1]);
+                for r in 0..2 {
+                    for c in 0..2 {
+                        self.g_rows[(r, c)] = s * j[(r, c)];
+                    }
+                }
+                self.g_rows[(2, 2)] = s;
+                for k in 3..n {
+                    self.g_rows[(k, k)] = 1.0;
+                }
+            }
+            _ => {
+                for k in 0..n {
+                    self.g_rows[(k, k)] = 1.0;
+                }
+            }
+        }
+    }
+
+    fn payload_twist(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let j = &self.data.jacobian_base;
+        let mut v = Vector3::zeros();
+        let mut w = Vector3::zeros();
+        for c in 0..self.qd.len() {
+            for k in 0..3 {
+                v[k] += j[(k, c)] * self.qd[c];
+                w[k] += j[(k + 3, c)] * self.qd[c];
+            }
+        }
+        let r_world = self.data.endpoint.rotation * self.payload_in_endpoint.translation.vector;
+        (v + w.cross(&r_world), w)
+    }
+
+    /// Advance by one physics step of `params.physics_dt_s`.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        let dt = self.params.physics_dt_s;
+        let n = self.model.dof();
+        if self.q.iter().chain(self.qd.iter()).any(|v| !v.is_finite()) {
+            return Err(StepError::NonFinite);
+        }
+        // 1. position
+        jacobians(&self.model, &mut self.data, self.q.as_slice()).map_err(|_| StepError::NonFinite)?;
+        // 2. environment
+        self.update_base_motion();
+        let g = self.base_motion.apparent_gravity_base;
+        self.qfrc.fill(0.0);
+        let endpoint = to_isometry(&self.data.endpoint);
+        let (v_p, w_p) = self.payload_twist();
+        self.payload_lin_acc = (v_p - self.payload_lin_vel_prev) / dt;
+        self.payload_ang_acc = (w_p - self.payload_ang_vel_prev) / dt;
+        self.payload_lin_vel_prev = v_p;
+        self.payload_ang_vel_prev = w_p;
+        let endpoint_point = Point3::from(self.data.endpoint.translation.vector);
+        if let Some(contact) = &mut self.contact {
+            let state = PayloadState {
+                pose_world: endpoint * self.payload_in_endpoint,
+                linear_velocity_world: v_p,
+                angular_velocity_world: w_p,
+            };
+            let out = contact.step(&state, &endpoint_point, dt)?;
+            self.contact_wrench_world = out.wrench_world;
+            self.last_contact = Some(out);
+        } else {
+            self.contact_wrench_world = crate::wrench::Wrench::zero();
+        }
+        let mut ext = self.contact_wrench_world;
+        if self.params.apply_handle_wrench {
+            let h = &self.data.handle;
+            let f = h.rotation * self.handle_wrench.force;
+            let t = h.rotation * self.handle_wrench.torque;
+            let r = h.translation.vector - self.data.endpoint.translation.vector;
+            ext.force += f;
+            ext.torque += t + r.cross(&f);
+        }
+        let jb = &self.data.jacobian_base;
+        for c in 0..n {
+            let mut s = 0.0;
+            for k in 0..3 {
+                s += jb[(k, c)] * ext.force[k] + jb[(k + 3, c)] * ext.torque[k];
+            }
+            self.qfrc[c] += s;
+        }
+        // 3. actuation
+        self.fill_transmission();
+        if !self.brake {
+            for c in 0..n {
+                let mut s = 0.0;
+                for k in 0..n {
+                    s += self.g_rows[(k, c)] * self.motor_torque[k];
+                }
+                self.qfrc[c] += s;
+            }
+        }
+        // 4. acceleration (friction-free)
+        forward_dynamics(&self.model, &mut self.data, self.q.as_slice(), self.qd.as_slice(), self.qfrc.as_slice(), &g)
+            .map_err(|_| StepError::NonFinite)?;
+        self.qdd.copy_from(&self.data.qdd);
+        // 5. friction (implicit, projected Gauss-Seidel on the element velocities)
+        self.solve_friction(dt)?;
+        self.update_load_forces();
+        // 6. integrate
+        for i in 0..n {
+            self.qd[i] += dt * self.qdd[i];
+            self.q[i] += dt * self.qd[i];
+        }
+        // friction work (dissipation is −f·v ≥ 0)
+        for k in 0..n {
+            let mut v = 0.0;
+            for c in 0..n {
+                v += self.g_rows[(k, c)] * self.qd[c];
+            }
+            self.energy_dissipated_j -= self.friction_force[k] * v * dt;
+            self.stuck[k] = v.abs() <= self.params.rest_velocity.max(1e-12);
+        }
+        self.time_s += dt;
+        if self.q.iter().chain(self.qd.iter()).any(|v| !v.is_finite()) {
+            return Err(StepError::NonFinite);
+        }
+        Ok(())
+    }
+
+    fn solve_friction(&mut self, dt: f64) -> Result<(), StepError> {
+        let n = self.model.dof();
+        self.friction_force.fill(0.0);
+        let f = &self.params.friction;
+        let brake = self.brake;
+        if !f.enabled && !brake {
+            return Ok(());
+        }
+        // Element velocities, free accelerations, friction levels.
+        let shaft = self.params.actuation.shaft_rad_per_m();
+        for k in 0..n {
+            let (mut v, mut a) = (0.0, 0.0);
+            for c in 0..n {
+                v += self.g_rows[(k, c)] * self.qd[c];
+                a += self.g_rows[(k, c)] * self.qdd[c];
+            }
+            self.elem_vel[k] = v;
+            self.elem_acc_free[k] = a;
+            let scale = f.scale[k] * (1.0 + f.drift_per_s[k] * self.time_s).max(0.0);
+            let input = FrictionInput {
+                velocity: v,
+                motor_torque: self.motor_torque[k],
+                load_force: self.load_force[k],
+                q2: self.q.get(1).copied().unwrap_or(0.0),
+            };
+            let law = &f.laws[k];
+            let (kin, stat) = if f.enabled {
+                let kin = law.magnitude(&input) * scale;
+                let stat = law.magnitude(&FrictionInput { velocity: 0.0, ..input }) * scale;
+                (kin, stat.max(kin))
+            } else {
+                (0.0, 0.0)
+            };
+            // Brakes: a very large breakaway level holds every element.
+            let big = if brake { 1e12 } else { 0.0 };
+            self.kinetic[k] = kin + big;
+            self.breakaway[k] = stat + big;
+        }
+        let _ = shaft;
+        // A = M⁻¹ Gᵀ, W = G A.
+        if !cholesky_into(&self.data.mass_matrix, &mut self.chol) {
+            return Err(StepError::SingularMassMatrix);
+        }
+        for k in 0..n {
+            for c in 0..n {
+                self.col[c] = self.g_rows[(k, c)];
+            }
+            cholesky_solve_in_place(&self.chol, &mut self.col);
+            for c in 0..n {
+                self.a_cols[(c, k)] = self.col[c];
+            }
+        }
+        for r in 0..n {
+            for k in 0..n {
+                let mut s = 0.0;
+                for c in 0..n {
+                    s += self.g_rows[(r, c)] * self.a_cols[(c, k)];
+                }
+                self.delassus[(r, k)] = s;
+            }
+        }
+        // Projected Gauss-Seidel on the end-of-step element velocities.
+        for _sweep in 0..30 {
+            let mut change = 0.0f64;
+            for k in 0..n {
+                let wkk = self.delassus[(k, k)];
+                if !(wkk > 0.0) || self.breakaway[k] <= 0.0 {
+                    continue;
+                }
+                let mut others = 0.0;
+                for j in 0..n {
+                    if j != k {
+                        others += self.delassus[(k, j)] * self.friction_force[j];
+                    }
+                }
+                let v_star = self.elem_vel[k] + dt * (self.elem_acc_free[k] + others);
+                let f_stick = -v_star / (dt * wkk);
+                let new = if f_stick.abs() <= self.breakaway[k] {
+                    f_stick
+                } else {
+                    -self.kinetic[k].max(0.0) * v_star.signum()
+                };
+                change = change.max((new - self.friction_force[k]).abs());
+                self.friction_force[k] = new;
+            }
+            if change <= 1e-12 * (1.0 + self.breakaway.amax()) {
+                break;
+            }
+        }
+        // q̈ += A f
+        for c in 0..n {
+            let mut s = 0.0;
+            for k in 0..n {
+                s += self.a_cols[(c, k)] * self.friction_force[k];
+            }
+            self.qdd[c] += s;
+        }
+        Ok(())
+    }
+
+    /// Force transmitted by each linear actuator (the load cells), N.
+    fn update_load_forces(&mut self) {
+        if let ActuationParams::HeavyLift { .. } = self.params.actuation {
+            let s = self.params.actuation.shaft_rad_per_m();
+            let on = if self.brake { 0.0 } else { 1.0 };
+            for k in 0..3 {
+                self.load_force[k] = s * (on * self.motor_torque[k] + self.friction_force[k]);
+            }
+        }
+    }
+
+    /// Run physics steps for `duration_s` (rounded to whole steps; at least one).
+    pub fn advance(&mut self, duration_s: f64) -> Result<(), StepError> {
+        let dt = self.params.physics_dt_s;
+        let steps = ((duration_s / dt).round() as usize).max(1);
+        for _ in 0..steps {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn gauss(&mut self, sigma: f64) -> f64 {
+        if sigma <= 0.0 {
+            return 0.0;
+        }
+        use rand_distr::{Distribution, Normal};
+        Normal::new(0.0, sigma).map(|d| d.sample(&mut self.rng)).unwrap_or(0.0)
+    }
+}
+
+fn to_isometry(p: &heavylift_model::Pose) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(p.translation.vector),
+        UnitQuaternion::from_rotation_matrix(&p.rotation),
+    )
+}
+
+impl Hardware for Plant {
+    fn read(&mut self, m: &mut Measurements) {
+        let n = self.model.dof();
+        self.seq = self.seq.wrapping_add(1);
+        m.time_s = self.time_s;
+        m.seq = self.seq;
+        let res = self.params.sensors.encoder_resolution;
+        for i in 0..n.min(m.q.len()) {
+            m.q[i] = if res > 0.0 { (self.q[i] / res).round() * res } else { self.q[i] };
+            m.qd[i] = self.qd[i];
+        }
+        // load cells: force transmitted by each linear actuator, N
+        let lc_noise = self.params.sensors.load_cell_noise_n;
+        for k in 0..m.load_cell_force.len().min(n) {
+            let noise = self.gauss(lc_noise);
+            m.load_cell_force[k] = self.load_force[k] + noise;
+        }
+        // accelerometer
+        let acc_noise = self.params.sensors.accelerometer_noise;
+        let noise = Vector3::new(self.gauss(acc_noise), self.gauss(acc_noise), self.gauss(acc_noise));
+        m.base_specific_force = -self.base_motion.apparent_gravity_base + noise;
+        m.base_orientation = UnitQuaternion::from_rotation_matrix(&self.base_motion.rotation_world_base);
+        // payload contact sensor, endpoint frame: contact + weight + inertial (2.1.2)
+        let _ = heavylift_model::forward_kinematics(&self.model, &mut self.data, self.q.as_slice());
+        let e = self.data.endpoint;
+        let p = &self.model.payload;
+        // payload COM in the endpoint frame
+        let last = self.data.frames[n];
+        let com_base = last * Point3::from(p.com);
+        let r_com = com_base.coords - e.translation.vector;
+        let g = self.base_motion.apparent_gravity_base;
+        let f_grav = g * p.mass;
+        let a_com = self.payload_lin_acc
+            + self.payload_ang_acc.cross(&(r_com - e.rotation * self.payload_in_endpoint.translation.vector));
+        let f_inertial = -a_com * p.mass;
+        let c = &self.contact_wrench_world;
+        let f_total = f_grav + f_inertial + c.force;
+        let rot_last = last.rotation.matrix();
+        let i_world = rot_last * p.inertia_com * rot_last.transpose();
+        let t_total = r_com.cross(&(f_grav + f_inertial)) - i_world * self.payload_ang_acc + c.torque;
+        let rt = e.rotation.inverse();
+        let fn_ = self.params.sensors.force_noise_n;
+        let tn = self.params.sensors.torque_noise_nm;
+        let nf = Vector3::new(self.gauss(fn_), self.gauss(fn_), self.gauss(fn_));
+        let nt = Vector3::new(self.gauss(tn), self.gauss(tn), self.gauss(tn));
+        m.contact_wrench = IoWrench { force: rt * f_total + nf, torque: rt * t_total + nt };
+        let nf = Vector3::new(self.gauss(fn_), self.gauss(fn_), self.gauss(fn_));
+        let nt = Vector3::new(self.gauss(tn), self.gauss(tn), self.gauss(tn));
+        m.handle_wrench = IoWrench { force: self.handle_wrench.force + nf, torque: self.handle_wrench.torque + nt };
+    }
+
+    fn write(&mut self, c: &Commands) {
+        let n = self.model.dof();
+        self.brake = c.brake;
+        for k in 0..n.min(c.motor_torque.len()) {
+            let v = c.motor_torque[k];
+            // A non-finite command is treated as zero torque (and the brake engages).
+            if v.is_finite() {
+                self.motor_torque[k] = v;
+            } else {
+                self.motor_torque[k] = 0.0;
+                self.brake = true;
+            }
+        }
+    }
+}

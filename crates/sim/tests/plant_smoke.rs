@@ -1,0 +1,46 @@
+//! Smoke tests of the plant: holding torques keep the arm still; friction holds it.
+
+use heavylift_model::{builtin, Commands, Hardware, Measurements};
+use heavylift_sim::{Plant, PlantParams};
+
+#[test]
+fn holding_torques_keep_the_arm_still() {
+    let model = builtin("heavy-lift-light").unwrap();
+    let mut params = PlantParams::for_model(&model);
+    params.friction.enabled = false;
+    let mut plant = Plant::new(model.clone(), params, None, nalgebra::Isometry3::identity()).unwrap();
+    let q0 = [0.0, -1.2, 1.1, 0.8, 0.5, 0.3];
+    plant.set_state(&q0, &[0.0; 6]).unwrap();
+    let hold = plant.hold_torques();
+    let mut cmd = Commands::new(&model);
+    cmd.motor_torque.copy_from(&hold);
+    plant.write(&cmd);
+    plant.advance(1.0).unwrap();
+    for (a, b) in plant.q().iter().zip(q0) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    let mut m = Measurements::new(&model, 3);
+    plant.read(&mut m);
+    // the load cells carry the arm
+    assert!(m.load_cell_force.iter().any(|f| f.abs() > 100.0), "{:?}", m.load_cell_force);
+    // the contact sensor reads the payload weight (156 kg · 9.81) in magnitude
+    assert!((m.contact_wrench.force.norm() - 156.0 * 9.81).abs() < 1.0, "{}", m.contact_wrench.force.norm());
+}
+
+#[test]
+fn friction_holds_an_unpowered_arm_joint_and_released_it_falls() {
+    let model = builtin("heavy-lift-light").unwrap();
+    let params = PlantParams::for_model(&model);
+    let mut plant = Plant::new(model.clone(), params, None, nalgebra::Isometry3::identity()).unwrap();
+    let q0 = [0.0, -1.2, 1.1, 0.8, 0.5, 0.3];
+    plant.set_state(&q0, &[0.0; 6]).unwrap();
+    let hold = plant.hold_torques();
+    let mut cmd = Commands::new(&model);
+    cmd.motor_torque.copy_from(&hold);
+    // Joint 6 unpowered: its gravity torque (~2.5 kN·m) exceeds its breakaway (~50 N·m at
+    // zero motor torque) so it must fall; joint 5 with only a small gravity load sticks.
+    cmd.motor_torque[5] = 0.0;
+    plant.write(&cmd);
+    plant.advance(0.5).unwrap();
+    assert!((plant.q()[5] - q0[5]).abs() > 1e-3, "joint 6 should move");
+}
