@@ -719,6 +719,25 @@ pub fn analyze_admittance(params: &AdmittanceParams) -> Result<AdmittanceAnalysi
     })
 }
 
+impl AdmittanceAnalysis {
+    /// Markers for the Bode plot (Figures 78, 82): the bandwidth of G at the analysed
+    /// `K_A`, the bandwidth limit, and every model resonance.
+    pub fn bode_markers(&self) -> Vec<crate::plot::BodeMarker> {
+        let mut v = Vec::new();
+        if let Some(b) = self.bandwidth_hz {
+            v.push(crate::plot::BodeMarker::new(b, "bandwidth"));
+        }
+        v.push(crate::plot::BodeMarker::new(
+            self.limit.bandwidth_limit_hz,
+            "bandwidth limit",
+        ));
+        for r in &self.resonances_hz {
+            v.push(crate::plot::BodeMarker::new(*r, "resonance"));
+        }
+        v
+    }
+}
+
 /// Bode data of G at `admittance_gain` (Figures 78, 82).
 pub fn admittance_bode(
     params: &AdmittanceParams,

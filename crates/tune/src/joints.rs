@@ -320,9 +320,72 @@ pub struct JointTuningResult {
     pub note: String,
 }
 
+/// A memoizing evaluator: `(ln x, best so far) -> g(x)`.
+type EvalFn<'a> = dyn FnMut(f64, &mut Option<(f64, f64)>) -> Option<f64> + 'a;
+
+/// Solves `g(x) = target` for `x > 0` by bisection on `ln x`: first on the brackets
+/// `[x0/q, x0·q]`, q = 2, 8, 64, … (within `range`), then, if none has a sign change, on the
+/// first sign change of a `grid`-point log grid over `range`. Returns the best `(x, g(x))`
+/// evaluated (closest to the target), `None` if `g` was never defined.
+fn log_solve(
+    mut g: impl FnMut(f64) -> Option<f64>,
+    target: f64,
+    x0: f64,
+    range: (f64, f64),
+    grid: usize,
+    tol_ln: f64,
+) -> Option<(f64, f64)> {
+    let mut best: Option<(f64, f64)> = None;
+    let mut eval = |l: f64, best: &mut Option<(f64, f64)>| -> Option<f64> {
+        let v = g(l.exp())?;
+        if best.map_or(true, |b| (v - target).abs() < (b.1 - target).abs()) {
+            *best = Some((l.exp(), v));
+        }
+        Some(v)
+    };
+    let bisect =
+        |mut a: f64, mut b: f64, va: f64, eval: &mut EvalFn<'_>, best: &mut Option<(f64, f64)>| {
+            let a_low = va < target;
+            while b - a > tol_ln {
+                let m = 0.5 * (a + b);
+                match eval(m, best) {
+                    Some(vm) if (vm < target) == a_low => a = m,
+                    Some(_) => b = m,
+                    None => b = m,
+                }
+            }
+        };
+    let (rl, rh) = (range.0.ln(), range.1.ln());
+    let l0 = x0.ln().clamp(rl, rh);
+    for q in [2f64, 8.0, 64.0] {
+        let (a, b) = ((l0 - q.ln()).max(rl), (l0 + q.ln()).min(rh));
+        if let (Some(va), Some(vb)) = (eval(a, &mut best), eval(b, &mut best)) {
+            if (va - target) * (vb - target) <= 0.0 {
+                bisect(a, b, va, &mut eval, &mut best);
+                return best;
+            }
+        }
+    }
+    let mut prev: Option<(f64, f64)> = None;
+    for i in 0..=grid {
+        let l = rl + (rh - rl) * i as f64 / grid as f64;
+        let Some(v) = eval(l, &mut best) else {
+            prev = None;
+            continue;
+        };
+        if let Some((lp, vp)) = prev {
+            if (vp - target) * (v - target) <= 0.0 {
+                bisect(lp, l, vp, &mut eval, &mut best);
+                return best;
+            }
+        }
+        prev = Some((l, v));
+    }
+    best
+}
+
 /// Inner solve: for fixed ω, ζ' such that ζ_dominant = target. Returns (ζ', ζ achieved).
 fn solve_design_damping(p: &JointTuningParams, omega: f64) -> (f64, f64) {
-    let target = p.damping_ratio;
     let zeta_of = |zd: f64| -> Option<f64> {
         let g = p.gains_at(omega, zd);
         let tf = closed_loop(p.inertia, &g).ok()?;
@@ -334,50 +397,15 @@ fn solve_design_damping(p: &JointTuningParams, omega: f64) -> (f64, f64) {
             .ok()
             .map(|d| d.damping_ratio)
     };
-    // scan ζ' on a log grid for the first sign change of ζ(ζ') − target
-    let (lo_l, hi_l) = ((1e-3f64).ln(), (1e2f64).ln());
-    let n = 100;
-    let mut best = (f64::NAN, f64::NAN, f64::INFINITY); // (ζ', ζ, |err|)
-    let mut prev: Option<(f64, f64)> = None;
-    for i in 0..=n {
-        let zd = (lo_l + (hi_l - lo_l) * i as f64 / n as f64).exp();
-        let Some(z) = zeta_of(zd) else {
-            prev = None;
-            continue;
-        };
-        if (z - target).abs() < best.2 {
-            best = (zd, z, (z - target).abs());
-        }
-        if let Some((zp, zpv)) = prev {
-            if (zpv - target) * (z - target) <= 0.0 {
-                // bisection on log ζ'
-                let (mut a, mut b) = (zp.ln(), zd.ln());
-                let fa_neg = zpv < target;
-                for _ in 0..80 {
-                    let m = 0.5 * (a + b);
-                    match zeta_of(m.exp()) {
-                        Some(zm) => {
-                            if (zm - target).abs() < best.2 {
-                                best = (m.exp(), zm, (zm - target).abs());
-                            }
-                            if (zm < target) == fa_neg {
-                                a = m;
-                            } else {
-                                b = m;
-                            }
-                        }
-                        None => b = m,
-                    }
-                    if b - a < 1e-13 {
-                        break;
-                    }
-                }
-                return (best.0, best.1);
-            }
-        }
-        prev = Some((zd, z));
-    }
-    (best.0, best.1)
+    log_solve(
+        zeta_of,
+        p.damping_ratio,
+        p.damping_ratio,
+        (1e-3, 1e2),
+        100,
+        1e-10,
+    )
+    .unwrap_or((f64::NAN, f64::NAN))
 }
 
 /// Bandwidth (rad/s) of the design point at ω with the inner solve; `None` if unstable.
@@ -398,70 +426,20 @@ pub fn tune_joint(params: &JointTuningParams) -> Result<JointTuningResult, TuneE
     params.validate()?;
     let target_hz = params.target_hz();
     let target = target_hz * TWO_PI;
-    // outer scan on ω over four decades around the target, then bisection
-    let (lo_l, hi_l) = ((target / 100.0).ln(), (target * 100.0).ln());
-    let n = 40;
-    let mut best: Option<(f64, f64, f64, f64)> = None; // (ω, ζ', ζ, |ln bw − ln target|)
-    let consider = |w: f64, r: (f64, f64, f64), best: &mut Option<(f64, f64, f64, f64)>| {
-        let err = (r.0 / target).ln().abs();
-        // prefer points that reach the damping, then the bandwidth
-        let score = err
-            + if (r.2 - params.damping_ratio).abs() <= params.damping_tolerance {
-                0.0
-            } else {
-                10.0 + (r.2 - params.damping_ratio).abs()
-            };
-        let better = match best {
-            None => true,
-            Some(b) => {
-                let bs = b.3
-                    + if (b.2 - params.damping_ratio).abs() <= params.damping_tolerance {
-                        0.0
-                    } else {
-                        10.0 + (b.2 - params.damping_ratio).abs()
-                    };
-                score < bs
-            }
-        };
-        if better {
-            *best = Some((w, r.1, r.2, err));
-        }
-    };
-    let mut prev: Option<(f64, f64)> = None; // (ln ω, bw)
-    'scan: for i in 0..=n {
-        let l = lo_l + (hi_l - lo_l) * i as f64 / n as f64;
-        let Some(r) = design_bandwidth(params, l.exp()) else {
-            prev = None;
-            continue;
-        };
-        consider(l.exp(), r, &mut best);
-        if let Some((lp, bwp)) = prev {
-            if (bwp - target) * (r.0 - target) <= 0.0 {
-                let (mut a, mut b) = (lp, l);
-                let a_low = bwp < target;
-                for _ in 0..80 {
-                    let m = 0.5 * (a + b);
-                    match design_bandwidth(params, m.exp()) {
-                        Some(rm) => {
-                            consider(m.exp(), rm, &mut best);
-                            if (rm.0 < target) == a_low {
-                                a = m;
-                            } else {
-                                b = m;
-                            }
-                        }
-                        None => a = m,
-                    }
-                    if b - a < 1e-12 {
-                        break;
-                    }
-                }
-                break 'scan;
-            }
-        }
-        prev = Some((l, r.0));
-    }
-    let Some((omega, zd, _, _)) = best else {
+    // outer solve on the design frequency ω: bandwidth ≈ ω for ζ ≈ 0.7
+    let found = log_solve(
+        |w| design_bandwidth(params, w).map(|r| r.0),
+        target,
+        target,
+        (target / 100.0, target * 100.0),
+        40,
+        1e-10,
+    );
+    let best = found.map(|(w, _)| {
+        let (zd, z) = solve_design_damping(params, w);
+        (w, zd, z)
+    });
+    let Some((omega, zd, _)) = best else {
         return Err(TuneError::Search(format!(
             "no stable design found for inertia {} with K_I/K_D = {} (the rule needs a design \
              frequency above √(K_I/K_D · K_D/K_ND) = {:.3} rad/s)",
@@ -611,6 +589,324 @@ pub fn table17_adept() -> [AdeptJointRow; 4] {
     ]
 }
 
+/// Parameters of [`worst_case_inertias`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InertiaScanParams {
+    /// Grid points per joint over its limits. Range [2, 30]. Default 5 (5⁶ = 15625
+    /// configurations for six joints).
+    pub points_per_joint: usize,
+    /// Coordinate-ascent sweeps refining each joint's worst grid point (each coordinate in
+    /// turn: 33-point scan, then golden-section search). Range [0, 10]. Default 2.
+    pub refine_sweeps: usize,
+}
+
+impl Default for InertiaScanParams {
+    fn default() -> Self {
+        Self {
+            points_per_joint: 5,
+            refine_sweeps: 2,
+        }
+    }
+}
+
+impl InertiaScanParams {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), TuneError> {
+        check_range("points_per_joint", self.points_per_joint as f64, 2.0, 30.0)?;
+        check_range("refine_sweeps", self.refine_sweeps as f64, 0.0, 10.0)
+    }
+}
+
+/// The largest effective inertia of one joint over the joint limits.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointWorstInertia {
+    /// Joint index (0-based).
+    pub joint: usize,
+    /// Joint name from the robot file.
+    pub name: String,
+    /// Largest effective inertia `M_ii`, kg·m² (kg for a prismatic joint).
+    pub inertia: f64,
+    /// `"kg*m^2"` or `"kg"`.
+    pub unit: String,
+    /// Configuration where it occurs, joint units (rad, m).
+    pub configuration: Vec<f64>,
+}
+
+/// Result of [`worst_case_inertias`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InertiaScan {
+    /// Everything used.
+    pub params: InertiaScanParams,
+    /// Robot name.
+    pub robot: String,
+    /// Scan range per joint actually used, (lower, upper) (infinite angular limits are
+    /// replaced by ±π: one revolution covers every inertia).
+    pub ranges: Vec<(f64, f64)>,
+    /// Per joint.
+    pub joints: Vec<JointWorstInertia>,
+    /// Configurations evaluated.
+    pub evaluations: usize,
+}
+
+/// Scans configurations within the joint limits of `model` for the largest effective
+/// inertia (diagonal of the CRBA mass matrix) of each joint (Appendix A: "the manipulator
+/// should be placed in the position where the lowest structural natural frequency occurs";
+/// Appendix B: "the maximum values of inertia are used"). A full grid, then coordinate
+/// ascent from the best grid point of each joint.
+pub fn worst_case_inertias(
+    model: &heavylift_model::Model,
+    params: &InertiaScanParams,
+) -> Result<InertiaScan, TuneError> {
+    params.validate()?;
+    let n = model.dof();
+    if n == 0 {
+        return Err(TuneError::Model("robot has no joints".into()));
+    }
+    let mut ranges = Vec::with_capacity(n);
+    for j in &model.joints {
+        let (mut lo, mut hi) = (j.lower, j.upper);
+        if j.is_angular() {
+            if !lo.is_finite() || !hi.is_finite() || hi - lo > 2.0 * std::f64::consts::PI {
+                // inertias are 2π-periodic in an angular coordinate
+                let centre = if lo.is_finite() {
+                    lo + std::f64::consts::PI
+                } else {
+                    0.0
+                };
+                lo = centre - std::f64::consts::PI;
+                hi = centre + std::f64::consts::PI;
+            }
+        } else if !lo.is_finite() || !hi.is_finite() {
+            return Err(TuneError::Model(format!(
+                "prismatic joint `{}` has an infinite limit: cannot scan",
+                j.name
+            )));
+        }
+        if hi < lo {
+            return Err(TuneError::Model(format!(
+                "joint `{}` has lower limit {lo} above upper limit {hi}",
+                j.name
+            )));
+        }
+        ranges.push((lo, hi));
+    }
+    let mut data = heavylift_model::Data::new(model);
+    let mut evaluations = 0usize;
+    let eval = |q: &[f64], data: &mut heavylift_model::Data| -> Result<Vec<f64>, TuneError> {
+        heavylift_model::crba(model, data, q).map_err(|e| TuneError::Model(format!("{e:?}")))?;
+        Ok(data.effective_inertia.iter().copied().collect())
+    };
+    let k = params.points_per_joint;
+    let at = |j: usize, i: usize| -> f64 {
+        let (lo, hi) = ranges[j];
+        lo + (hi - lo) * i as f64 / (k - 1) as f64
+    };
+    let mut best: Vec<(f64, Vec<f64>)> = vec![(f64::NEG_INFINITY, Vec::new()); n];
+    let mut idx = vec![0usize; n];
+    let mut q = vec![0.0; n];
+    loop {
+        for j in 0..n {
+            q[j] = at(j, idx[j]);
+        }
+        let m = eval(&q, &mut data)?;
+        evaluations += 1;
+        for j in 0..n {
+            if m[j] > best[j].0 {
+                best[j] = (m[j], q.clone());
+            }
+        }
+        // odometer increment
+        let mut d = 0;
+        loop {
+            if d == n {
+                break;
+            }
+            idx[d] += 1;
+            if idx[d] < k {
+                break;
+            }
+            idx[d] = 0;
+            d += 1;
+        }
+        if d == n {
+            break;
+        }
+    }
+    // coordinate ascent per joint
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    for target in 0..n {
+        let (mut val, mut qb) = best[target].clone();
+        for _ in 0..params.refine_sweeps {
+            for c in 0..n {
+                let (lo, hi) = ranges[c];
+                if hi <= lo {
+                    continue;
+                }
+                let f = |x: f64, data: &mut heavylift_model::Data| -> Result<f64, TuneError> {
+                    let mut qq = qb.clone();
+                    qq[c] = x;
+                    Ok(eval(&qq, data)?[target])
+                };
+                let pts = 33;
+                let mut bi = 0;
+                let mut bv = f64::NEG_INFINITY;
+                for i in 0..pts {
+                    let x = lo + (hi - lo) * i as f64 / (pts - 1) as f64;
+                    let v = f(x, &mut data)?;
+                    evaluations += 1;
+                    if v > bv {
+                        bv = v;
+                        bi = i;
+                    }
+                }
+                let step = (hi - lo) / (pts - 1) as f64;
+                let (mut a, mut b) = (
+                    (lo + step * (bi as f64 - 1.0)).max(lo),
+                    (lo + step * (bi as f64 + 1.0)).min(hi),
+                );
+                let mut x1 = b - golden * (b - a);
+                let mut x2 = a + golden * (b - a);
+                let mut f1 = f(x1, &mut data)?;
+                let mut f2 = f(x2, &mut data)?;
+                for _ in 0..40 {
+                    if f1 > f2 {
+                        b = x2;
+                        x2 = x1;
+                        f2 = f1;
+                        x1 = b - golden * (b - a);
+                        f1 = f(x1, &mut data)?;
+                    } else {
+                        a = x1;
+                        x1 = x2;
+                        f1 = f2;
+                        x2 = a + golden * (b - a);
+                        f2 = f(x2, &mut data)?;
+                    }
+                    evaluations += 1;
+                }
+                let (xg, vg) = if f1 > f2 { (x1, f1) } else { (x2, f2) };
+                let xs = lo + step * bi as f64;
+                let (xb, vb) = if vg > bv { (xg, vg) } else { (xs, bv) };
+                if vb > val {
+                    val = vb;
+                    qb[c] = xb;
+                }
+            }
+        }
+        best[target] = (val, qb);
+    }
+    let joints = best
+        .into_iter()
+        .enumerate()
+        .map(|(j, (inertia, configuration))| JointWorstInertia {
+            joint: j,
+            name: model.joints[j].name.clone(),
+            inertia,
+            unit: if model.joints[j].is_angular() {
+                "kg*m^2".into()
+            } else {
+                "kg".into()
+            },
+            configuration,
+        })
+        .collect();
+    Ok(InertiaScan {
+        params: *params,
+        robot: model.name.clone(),
+        ranges,
+        joints,
+        evaluations,
+    })
+}
+
+/// The thesis's published gains for a built-in robot: Table 11 for `heavy-lift-light`,
+/// Table 17 (read as in the module doc) for `adept-one`; `None` otherwise.
+pub fn thesis_reference_gains(robot: &str) -> Option<Vec<PidGains>> {
+    match robot {
+        "heavy-lift-light" => Some(table11_light_payload().to_vec()),
+        "adept-one" => Some(table17_adept().iter().map(|r| r.gains).collect()),
+        _ => None,
+    }
+}
+
+/// Parameters of [`tune_model_joints`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ModelTuningParams {
+    /// Worst-inertia scan.
+    pub scan: InertiaScanParams,
+    /// Tuning rule and targets; `inertia` is replaced per joint by the scan result.
+    pub tuning: JointTuningParams,
+    /// Gain sets to analyse at the same inertias (e.g. [`thesis_reference_gains`]); must
+    /// have one entry per joint when given. Default `None`.
+    pub reference_gains: Option<Vec<PidGains>>,
+}
+
+/// Per-joint result of [`tune_model_joints`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointReport {
+    /// Worst-case inertia and where.
+    pub worst: JointWorstInertia,
+    /// Gains tuned for that inertia.
+    pub tuned: JointTuningResult,
+    /// The reference gain set analysed at that inertia, when given.
+    pub reference: Option<JointLoopAnalysis>,
+}
+
+/// Result of [`tune_model_joints`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelTuning {
+    /// Everything used.
+    pub params: ModelTuningParams,
+    /// The inertia scan.
+    pub scan: InertiaScan,
+    /// Per joint.
+    pub joints: Vec<JointReport>,
+}
+
+/// `tune joints ROBOT`: worst-case inertias from the model, gains tuned per joint, and the
+/// achieved bandwidth and damping of the reference gains at the same inertias.
+pub fn tune_model_joints(
+    model: &heavylift_model::Model,
+    params: &ModelTuningParams,
+) -> Result<ModelTuning, TuneError> {
+    let scan = worst_case_inertias(model, &params.scan)?;
+    if let Some(r) = &params.reference_gains {
+        if r.len() != model.dof() {
+            return Err(TuneError::InvalidParameter {
+                name: "reference_gains".into(),
+                value: r.len() as f64,
+                reason: format!("needs one gain set per joint ({})", model.dof()),
+            });
+        }
+    }
+    let mut joints = Vec::with_capacity(model.dof());
+    for w in &scan.joints {
+        let tuned = tune_joint(&JointTuningParams {
+            inertia: w.inertia,
+            ..params.tuning
+        })?;
+        let reference = match &params.reference_gains {
+            Some(r) => Some(analyze_joint_loop(&JointLoopParams {
+                inertia: w.inertia,
+                gains: r[w.joint],
+                bandwidth_options: params.tuning.bandwidth_options,
+                dominant_options: params.tuning.dominant_options,
+            })?),
+            None => None,
+        };
+        joints.push(JointReport {
+            worst: w.clone(),
+            tuned,
+            reference,
+        });
+    }
+    Ok(ModelTuning {
+        params: params.clone(),
+        scan,
+        joints,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -752,5 +1048,78 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("damping_ratio"));
+    }
+
+    #[test]
+    fn worst_inertia_scan_finds_the_maximum_within_limits() {
+        let model = heavylift_model::builtin("adept-one").unwrap();
+        let scan = worst_case_inertias(&model, &InertiaScanParams::default()).unwrap();
+        let mut data = heavylift_model::Data::new(&model);
+        for w in &scan.joints {
+            // the reported configuration is within the scanned ranges and reproduces it
+            for (c, (lo, hi)) in w.configuration.iter().zip(&scan.ranges) {
+                assert!(*c >= *lo - 1e-12 && *c <= *hi + 1e-12);
+            }
+            heavylift_model::crba(&model, &mut data, &w.configuration).unwrap();
+            assert!((data.effective_inertia[w.joint] - w.inertia).abs() <= 1e-12 * w.inertia);
+        }
+        // no sampled configuration exceeds the maximum (deterministic LCG samples)
+        let mut state: u64 = 7;
+        let mut u = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..300 {
+            let q: Vec<f64> = scan
+                .ranges
+                .iter()
+                .map(|(lo, hi)| lo + (hi - lo) * u())
+                .collect();
+            heavylift_model::crba(&model, &mut data, &q).unwrap();
+            for w in &scan.joints {
+                assert!(data.effective_inertia[w.joint] <= w.inertia * (1.0 + 1e-9));
+            }
+        }
+        // Appendix B: the shoulder inertia 5.20 + 1.37 cos q2 (+ payload) is largest at q2 = 0
+        let mut q0: Vec<f64> = scan.ranges.iter().map(|(lo, hi)| 0.5 * (lo + hi)).collect();
+        q0[1] = 0.0;
+        heavylift_model::crba(&model, &mut data, &q0).unwrap();
+        assert!(scan.joints[0].inertia >= data.effective_inertia[0] * (1.0 - 1e-12));
+    }
+
+    #[test]
+    fn model_tuning_tunes_every_joint_and_checks_reference_length() {
+        let model = heavylift_model::builtin("adept-one").unwrap();
+        let p = ModelTuningParams {
+            scan: InertiaScanParams {
+                points_per_joint: 3,
+                refine_sweeps: 1,
+            },
+            tuning: JointTuningParams {
+                target_bandwidth_hz: Some(1.0),
+                ..Default::default()
+            },
+            reference_gains: thesis_reference_gains("adept-one"),
+        };
+        let r = tune_model_joints(&model, &p).unwrap();
+        assert_eq!(r.joints.len(), 4);
+        for j in &r.joints {
+            assert!(j.tuned.damping_reached && j.tuned.bandwidth_reached);
+            assert!(j.reference.is_some());
+        }
+        let bad = ModelTuningParams {
+            reference_gains: Some(table11_light_payload().to_vec()),
+            ..p
+        };
+        let e = tune_model_joints(&model, &bad).unwrap_err().to_string();
+        assert!(e.contains("reference_gains"), "{e}");
+        let mut broken = model.clone();
+        broken.joints[2].upper = f64::INFINITY;
+        let e = worst_case_inertias(&broken, &InertiaScanParams::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("infinite limit"), "{e}");
     }
 }
