@@ -1,0 +1,123 @@
+//! # heavylift-control
+//!
+//! The real-time controller of heavylift. This first phase holds the building blocks that do
+//! not need the multibody model; the full `Controller` (lifecycle configure / activate /
+//! update / deactivate, resolved rate, gravity compensation by RNEA) is assembled from them.
+//!
+//! | block | file | thesis |
+//! |---|---|---|
+//! | [`pid::Pid`] joint PID with natural damping, integral saturation, integral on/off | `pid.rs` | 2.2.1, (A.1), Tables 11-12 |
+//! | [`torque_loop::TorqueLoop`] PI force loop on a load cell, roller-screw conversion | `torque_loop.rs` | 2.2.3.1, (2.7), Table 13 |
+//! | [`base_actuators::BaseActuators`] joint 1-2 ↔ two linear actuators | `base_actuators.rs` | (2.5) |
+//! | [`friction_observer::FrictionObserver`] Friedland-Park, standard / composite / two-sided | `friction_observer.rs` | (2.8)-(2.12), 4.2.3, 4.4.2, Tables 7, 14 |
+//! | [`recorder::Recorder`] ring buffer of observer samples for the fitter | `recorder.rs` | 2.3.2 |
+//! | [`admittance::Admittance`] purely viscous two-sensor admittance law | `admittance.rs` | (2.15)-(2.18), 3.3 |
+//! | [`deadband`] smooth C¹ magnitude dead band | `deadband.rs` | 4.4.1 |
+//! | [`contact_estimate::ContactEstimator`] payload weight / inertia removal, taring | `contact_estimate.rs` | 2.1.2, 2.3 |
+//! | [`watchdog::JamWatchdog`] jam and over-force watchdog | `watchdog.rs` | 1.3.5 (DiCicco) |
+//! | [`faults`] measurement validation and a latched [`faults::Fault`] | `faults.rs` | — |
+//!
+//! ## Conventions shared by every block
+//! - SI units (m, rad, kg, N, N·m, s). Every vector names its frame in its name or doc.
+//! - Every block takes the sample period `dt` (s) explicitly and never reads a clock.
+//! - `update` allocates nothing and never panics. Parameters are validated once, when the
+//!   block is built (`new` returns a [`ParamError`]); a non-finite input gives a documented
+//!   safe output (usually zero command, state untouched) and a `valid: false` flag, never NaN.
+//! - Every parameter struct is `Copy`, serde-(de)serialisable, has a `Default` equal to the
+//!   thesis value (or a documented plausible value where the thesis is silent), and a
+//!   `validate()`.
+//! - Each stateful block has a `reset(...)` for bumpless transfer between modes.
+//!
+//! Sign conventions of the two force sensors (used by [`admittance`], [`contact_estimate`],
+//! [`watchdog`]): the user handle sensor reports the wrench the user applies to the handle;
+//! the contact sensor reports the wrench the payload side exerts on the robot side
+//! (so that, after weight removal, it is the wrench the environment applies to the payload).
+//! Torques are about the sensor origin.
+//!
+//! ## What the blocks do about the problems users report elsewhere (`PEERS.md`)
+//! - Live parameter changes never make a command jump: PID and torque-loop integrators are
+//!   stored as their output contribution, admittance gains are rate-limited, the friction
+//!   observer keeps its estimate across parameter changes.
+//! - A purely viscous law is written directly (velocity per force), with no stiffness or
+//!   damping ratio; letting go gives zero desired twist at once (tested).
+//! - Each wrench is rotated from its sensor frame and transferred to the endpoint (2.16-2.17);
+//!   taring is built in and orientation-independent; the payload model is live-settable.
+//! - Speed limits scale the whole twist (direction kept); integrators are clamped at the
+//!   state, so a limit never leaves a wound-up integrator behind.
+//! - Friction compensation can act at the commanded position (composite law, 4.2.3); the
+//!   observer can be frozen and unfrozen bumplessly for mode switches.
+//! - Non-finite or saturated readings give a defined zero command and a latched fault.
+
+pub mod admittance;
+pub mod base_actuators;
+pub mod contact_estimate;
+pub mod deadband;
+pub mod faults;
+pub mod friction_observer;
+pub mod pid;
+pub mod recorder;
+pub mod torque_loop;
+mod util;
+pub mod watchdog;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// A parameter failed validation. Built at configure time only (it allocates).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("invalid parameter `{param}`: {reason}")]
+pub struct ParamError {
+    /// Dotted name of the offending field, e.g. `pid.kp`.
+    pub param: String,
+    /// What is wrong and what is allowed.
+    pub reason: String,
+}
+
+impl ParamError {
+    /// Builds an error for field `param`.
+    pub fn new(param: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            param: param.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Prefixes the field name with `prefix.` (for nested parameter structs).
+    pub fn within(mut self, prefix: &str) -> Self {
+        self.param = format!("{prefix}.{}", self.param);
+        self
+    }
+}
+
+/// A force/torque pair, shared with the hardware interface of `heavylift-model` (the sensor
+/// readings of [`heavylift_model::Measurements`] are of this type). The frame and the
+/// reference point of the torque are stated where the wrench is used (e.g.
+/// `contact_sensor`: contact sensor axes, torque about its origin).
+pub use heavylift_model::Wrench;
+
+/// Builds a [`Wrench`] from force (N) and torque (N·m).
+pub fn wrench(force: Vector3<f64>, torque: Vector3<f64>) -> Wrench {
+    Wrench { force, torque }
+}
+
+/// A spatial velocity: linear velocity of a point and angular velocity of the body. The
+/// frame and the point are stated where the twist is used.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Twist {
+    /// Linear velocity, m/s.
+    pub linear: Vector3<f64>,
+    /// Angular velocity, rad/s.
+    pub angular: Vector3<f64>,
+}
+
+impl Twist {
+    /// The zero twist.
+    pub fn zero() -> Self {
+        Self::default()
+    }
+
+    /// True when all six components are finite.
+    pub fn is_finite(&self) -> bool {
+        util::vec_finite(&self.linear) && util::vec_finite(&self.angular)
+    }
+}
