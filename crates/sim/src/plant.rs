@@ -32,6 +32,7 @@
 //! buffers.
 
 use heavylift_control::base_actuators::{BaseActuatorParams, BaseActuators};
+use heavylift_control::torque_loop::RollerScrewParams;
 use heavylift_model::friction::{FrictionInput, FrictionLaw};
 use heavylift_model::io::{Commands, Hardware, Measurements, Wrench as IoWrench};
 use heavylift_model::linalg::{cholesky_into, cholesky_solve_in_place};
@@ -56,12 +57,9 @@ pub enum ActuationParams {
     /// actuators 3-5 direct-drive motors on joints 4-6. Linear actuators are roller screws
     /// driven by gear motors (eq. 2.7).
     HeavyLift {
-        /// Roller-screw lead `L`, m per screw revolution. Range > 0. Default 0.01 (thesis
-        /// silent; a plausible roller-screw lead).
-        lead_m: f64,
-        /// Gear ratio `R_g` (motor revolutions per screw revolution). Range > 0. Default 5
-        /// (thesis silent).
-        gear_ratio: f64,
+        /// Roller screw and gear of the linear actuators (eq. 2.7; shared with the
+        /// controller's torque loops so the two cannot disagree).
+        screw: RollerScrewParams,
         /// Base actuator geometry (shared with the controller).
         base: BaseActuatorParams,
     },
@@ -70,14 +68,14 @@ pub enum ActuationParams {
 impl ActuationParams {
     /// The heavy-lift default (lead 0.01 m, ratio 5, default base geometry).
     pub fn heavy_lift() -> Self {
-        ActuationParams::HeavyLift { lead_m: 0.01, gear_ratio: 5.0, base: BaseActuatorParams::default() }
+        ActuationParams::HeavyLift { screw: RollerScrewParams::default(), base: BaseActuatorParams::default() }
     }
 
     /// Motor-shaft speed per unit actuator speed, rad/m (`2π·R_g/L`), for linear actuators.
     pub fn shaft_rad_per_m(&self) -> f64 {
         match self {
             ActuationParams::Direct => 1.0,
-            ActuationParams::HeavyLift { lead_m, gear_ratio, .. } => 2.0 * std::f64::consts::PI * gear_ratio / lead_m,
+            ActuationParams::HeavyLift { screw, .. } => 2.0 * std::f64::consts::PI * screw.gear_ratio / screw.lead_m,
         }
     }
 }
@@ -157,6 +155,11 @@ pub struct PlantParams {
     /// Apply the user's handle wrench physically to the robot as well as to the handle
     /// sensor. Default false (the full-scale simulations of 3.1 neglect it).
     pub apply_handle_wrench: bool,
+    /// First-order lag of each actuator's torque response to its command, s (0 = ideal).
+    /// Heavy-lift default: 10 ms for the three gear-motor linear actuators (motor current
+    /// loop and screw compliance; the thesis is silent — a 1 kHz force loop with Table 13's
+    /// K_P = 2 needs a lag above ~1 ms to be stable), 0 for the direct drives. Range ≥ 0.
+    pub actuator_lag_s: Vec<f64>,
 }
 
 impl PlantParams {
@@ -194,6 +197,7 @@ impl PlantParams {
             sensors: PlantSensorParams::default(),
             rest_velocity: 1e-9,
             apply_handle_wrench: false,
+            actuator_lag_s: if heavy { vec![0.01, 0.01, 0.01, 0.0, 0.0, 0.0] } else { vec![0.0; n] },
         }
     }
 
@@ -214,13 +218,11 @@ impl PlantParams {
         if f.scale.iter().chain(&f.drift_per_s).any(|v| !v.is_finite()) || f.scale.iter().any(|v| *v < 0.0) {
             return Err(bad("friction.scale", "scales must be finite and ≥ 0, drifts finite".into()));
         }
-        if let ActuationParams::HeavyLift { lead_m, gear_ratio, base } = &self.actuation {
+        if let ActuationParams::HeavyLift { screw, base } = &self.actuation {
             if n != 6 {
                 return Err(bad("actuation", "heavy-lift actuation needs a 6-joint robot".into()));
             }
-            if !(lead_m.is_finite() && *lead_m > 0.0 && gear_ratio.is_finite() && *gear_ratio > 0.0) {
-                return Err(bad("actuation", "lead_m and gear_ratio must be finite and > 0".into()));
-            }
+            screw.validate().map_err(|e| bad("actuation.screw", e.to_string()))?;
             base.validate().map_err(|e| bad("actuation.base", e.to_string()))?;
         }
         if let Some(s) = &self.ship {
@@ -232,6 +234,9 @@ impl PlantParams {
             .any(|v| !(v.is_finite() && *v >= 0.0))
         {
             return Err(bad("sensors", "resolutions and noise levels must be finite and ≥ 0".into()));
+        }
+        if self.actuator_lag_s.len() != n || self.actuator_lag_s.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(bad("actuator_lag_s", format!("needs {n} finite values ≥ 0 s")));
         }
         if !(self.rest_velocity.is_finite() && self.rest_velocity >= 0.0) {
             return Err(bad("rest_velocity", "must be finite and ≥ 0".into()));
@@ -268,7 +273,10 @@ pub struct Plant {
     qd: DVector<f64>,
     time_s: f64,
     seq: u64,
+    /// Motor torque applied (after the actuator lag), N·m.
     motor_torque: DVector<f64>,
+    /// Motor torque commanded (held from the last write), N·m.
+    motor_command: DVector<f64>,
     brake: bool,
     handle_wrench: IoWrench,
     // scratch
@@ -354,6 +362,7 @@ impl Plant {
             time_s: 0.0,
             seq: 0,
             motor_torque: DVector::zeros(n),
+            motor_command: DVector::zeros(n),
             brake: false,
             handle_wrench: IoWrench::zero(),
             g_rows: DMatrix::zeros(n, n),
@@ -430,6 +439,17 @@ impl Plant {
             motor.copy_from(&sol);
         }
         motor
+    }
+
+    /// Set the applied actuator torques directly (skipping the lag), e.g. to start a run
+    /// in equilibrium with [`Plant::hold_torques`]. Not real-time.
+    pub fn preset_motor_torques(&mut self, motor: &[f64]) {
+        for (k, v) in motor.iter().enumerate().take(self.motor_torque.len()) {
+            if v.is_finite() {
+                self.motor_torque[k] = *v;
+                self.motor_command[k] = *v;
+            }
+        }
     }
 
     /// The user's wrench on the handle, handle frame (read by the handle sensor).
@@ -570,8 +590,7 @@ impl Plant {
         }
         // 1. position
         jacobians(&self.model, &mut self.data, self.q.as_slice()).map_err(|_| StepError::NonFinite)?;
-        // 2. environment
-        self.update_base_motion();
+        // 2. environment (`base_motion` is kept at `time_s`: set in `new` and after each step)
         let g = self.base_motion.apparent_gravity_base;
         self.qfrc.fill(0.0);
         let endpoint = to_isometry(&self.data.endpoint);
@@ -610,7 +629,12 @@ impl Plant {
             }
             self.qfrc[c] += s;
         }
-        // 3. actuation
+        // 3. actuation: first-order lag of each actuator (exact discretisation)
+        for k in 0..n {
+            let lag = self.params.actuator_lag_s[k];
+            let a = if lag > 0.0 { 1.0 - (-dt / lag).exp() } else { 1.0 };
+            self.motor_torque[k] += a * (self.motor_command[k] - self.motor_torque[k]);
+        }
         self.fill_transmission();
         if !self.brake {
             for c in 0..n {
@@ -643,6 +667,8 @@ impl Plant {
             self.stuck[k] = v.abs() <= self.params.rest_velocity.max(1e-12);
         }
         self.time_s += dt;
+        // The base motion (and so the accelerometer read after this step) at the new time.
+        self.update_base_motion();
         if self.q.iter().chain(self.qd.iter()).any(|v| !v.is_finite()) {
             return Err(StepError::NonFinite);
         }
@@ -844,9 +870,9 @@ impl Hardware for Plant {
             let v = c.motor_torque[k];
             // A non-finite command is treated as zero torque (and the brake engages).
             if v.is_finite() {
-                self.motor_torque[k] = v;
+                self.motor_command[k] = v;
             } else {
-                self.motor_torque[k] = 0.0;
+                self.motor_command[k] = 0.0;
                 self.brake = true;
             }
         }

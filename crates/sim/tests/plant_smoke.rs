@@ -14,6 +14,7 @@ fn holding_torques_keep_the_arm_still() {
     let hold = plant.hold_torques();
     let mut cmd = Commands::new(&model);
     cmd.motor_torque.copy_from(&hold);
+    plant.preset_motor_torques(hold.as_slice());
     plant.write(&cmd);
     plant.advance(1.0).unwrap();
     for (a, b) in plant.q().iter().zip(q0) {
