@@ -59,6 +59,17 @@
 //! admissible `K_A` is an interval from 0, which holds for the bandwidth growing with
 //! `K_A`).
 
+//!
+//! ## What this model gives (see `examples/thesis_numbers.rs`)
+//! The thesis prints no endpoint K_P, K_I, K_D. With the endpoint loop tuned by the joint
+//! rule for `I = M_R` (0.9 Hz, ζ = 0.707; full scale K_P ≈ 1.4e4 N/m) the inner loop is
+//! about 8× softer than the one the thesis must have used, and (A.9)'s bandwidth is
+//! ≈ `K_A·|C(jω)|`, so the largest admittance is larger (2.3e-4 m/s/N, limited by the
+//! robot-on-environment mode at 3.9 Hz, which `B_R = K_ND` leaves underdamped). With the
+//! thesis-implied gains ([`thesis_inner_loop_full_scale`], [`thesis_inner_loop_adept`])
+//! the model reproduces the thesis: 1.0 Hz at 7.2e-5 m/s/N, 0.90 Hz at 30e-5 rad/s/(N·m),
+//! and 0.029 m/s/N (Adept payload 1) against "0.01-0.02".
+
 use nalgebra::{Complex, DMatrix, DVector, RowDVector};
 use serde::{Deserialize, Serialize};
 
@@ -82,8 +93,9 @@ pub enum Axis {
     Rotation,
 }
 
-/// Masses, springs and dampers of Figure 77 (units per [`Axis`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// Masses, springs and dampers of Figure 77 (units per [`Axis`]). Default: Table 15,
+/// translation column ([`MechanicalParams::full_scale_translation`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MechanicalParams {
     /// Robot mass/inertia at the endpoint `M_R` ('cinertia' diagonal). > 0.
     pub robot_mass: f64,
@@ -108,6 +120,12 @@ pub struct MechanicalParams {
     pub environment_stiffness: f64,
     /// Payload–environment damping `B_P/E`. ≥ 0.
     pub environment_damping: f64,
+}
+
+impl Default for MechanicalParams {
+    fn default() -> Self {
+        Self::full_scale_translation()
+    }
 }
 
 impl MechanicalParams {
@@ -574,7 +592,8 @@ pub struct AdmittanceLimit {
     pub max_stable_admittance: f64,
     /// Bandwidth of G at that `K_A`, Hz.
     pub bandwidth_at_max_hz: f64,
-    /// Smallest `K_A` at which G becomes unstable (within the search range), if found.
+    /// Smallest `K_A` at which G becomes unstable (searched upwards from the limit to
+    /// `search_max`; `None` if G stays stable), m/s/N or rad/s/(N·m).
     pub instability_admittance: Option<f64>,
 }
 
@@ -616,13 +635,9 @@ pub fn max_stable_admittance(
     }
     let mut good = ka;
     let mut bad = None;
-    let mut unstable_at = None;
     while ka < params.search_max {
         ka = (ka * 2.0).min(params.search_max);
-        let (k_ok, _, stable) = ok(ka)?;
-        if !stable && unstable_at.is_none() {
-            unstable_at = Some(ka);
-        }
+        let (k_ok, _, _) = ok(ka)?;
         if k_ok {
             good = ka;
         } else {
@@ -639,10 +654,7 @@ pub fn max_stable_admittance(
     let mut lo = good;
     while hi / lo - 1.0 > params.search_rel_tol {
         let mid = (lo * hi).sqrt();
-        let (m_ok, _, stable) = ok(mid)?;
-        if !stable {
-            unstable_at = Some(unstable_at.map_or(mid, |u: f64| u.min(mid)));
-        }
+        let (m_ok, _, _) = ok(mid)?;
         if m_ok {
             lo = mid;
         } else {
@@ -650,6 +662,30 @@ pub fn max_stable_admittance(
         }
     }
     let (_, bw, _) = ok(lo)?;
+    // pure stability limit: continue upwards from the bandwidth limit until G is unstable
+    let stable_at = |ka: f64| -> Result<bool, TuneError> {
+        closed_loop_state_space(&resolved.mechanics, &resolved.gains, ka)?.is_stable()
+    };
+    let mut unstable_at = None;
+    let mut s_lo = lo;
+    let mut k = lo;
+    while k < params.search_max {
+        k = (k * 2.0).min(params.search_max);
+        if !stable_at(k)? {
+            let mut s_hi = k;
+            while s_hi / s_lo - 1.0 > params.search_rel_tol {
+                let mid = (s_lo * s_hi).sqrt();
+                if stable_at(mid)? {
+                    s_lo = mid;
+                } else {
+                    s_hi = mid;
+                }
+            }
+            unstable_at = Some(s_hi);
+            break;
+        }
+        s_lo = k;
+    }
     Ok(AdmittanceLimit {
         bandwidth_limit_hz: limit,
         limit_source: source,
@@ -965,6 +1001,37 @@ mod tests {
             let a = analyze_admittance(&q).unwrap();
             assert!(a.limit.max_stable_admittance >= 0.02, "{:?}", a.limit);
             assert!(a.limit.max_stable_admittance < 0.04, "{:?}", a.limit);
+        }
+    }
+
+    #[test]
+    fn results_serialize_to_json_with_the_issue_field_names() {
+        let p = AdmittanceParams {
+            inner_loop: InnerLoop::Given(thesis_inner_loop_adept()),
+            ..AdmittanceParams::adept_payload1()
+        };
+        let a = analyze_admittance(&p).unwrap();
+        let json = serde_json::to_string(&a).unwrap();
+        for key in [
+            "\"bandwidth_hz\"",
+            "\"max_stable_admittance\"",
+            "\"damping_ratio\"",
+            "\"resonances_hz\"",
+            "\"kp\"",
+        ] {
+            assert!(json.contains(key), "{key} missing");
+        }
+        let back: AdmittanceAnalysis = serde_json::from_str(&json).unwrap();
+        assert_eq!(
+            back.limit.max_stable_admittance,
+            a.limit.max_stable_admittance
+        );
+        // the stability limit lies above the bandwidth limit
+        if let Some(u) = a.limit.instability_admittance {
+            assert!(u > a.limit.max_stable_admittance);
+            let g = closed_loop_state_space(&a.inner_loop.mechanics, &a.inner_loop.gains, u * 1.01)
+                .unwrap();
+            assert!(!g.is_stable().unwrap());
         }
     }
 }

@@ -88,8 +88,25 @@ impl Default for CsvColumns {
     }
 }
 
+impl CsvColumns {
+    /// Checks that the names are non-empty and distinct.
+    pub fn validate(&self) -> Result<(), TuneError> {
+        let names = [&self.time, &self.force, &self.position];
+        if names.iter().any(|n| n.trim().is_empty()) {
+            return Err(TuneError::BadLog(format!("empty column name in {self:?}")));
+        }
+        if self.time == self.force || self.time == self.position || self.force == self.position {
+            return Err(TuneError::BadLog(format!(
+                "column names must be distinct: {self:?}"
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// Parses a CSV log (see the module doc for the format).
 pub fn parse_step_log_csv(text: &str, columns: &CsvColumns) -> Result<OwnedStepLog, TuneError> {
+    columns.validate()?;
     let mut lines = text
         .lines()
         .enumerate()
@@ -728,6 +745,14 @@ mod tests {
         );
         let ok = parse_step_log_csv("t,x,f\n0,1,2\n1,2,3\n", &cols).unwrap();
         assert_eq!(ok.force, vec![2.0, 3.0]);
+        let dup = CsvColumns {
+            force: "t".into(),
+            ..cols.clone()
+        };
+        assert!(parse_step_log_csv("t,x\n", &dup)
+            .unwrap_err()
+            .to_string()
+            .contains("distinct"));
         let e = parse_step_log_csv("", &cols).unwrap_err().to_string();
         assert!(e.contains("no header"), "{e}");
         let e = parse_step_log_csv("t,x,f\n0,1\n", &cols)

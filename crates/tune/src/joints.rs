@@ -841,6 +841,24 @@ pub struct ModelTuningParams {
     pub reference_gains: Option<Vec<PidGains>>,
 }
 
+impl ModelTuningParams {
+    /// Checks ranges (the tuning's `inertia` is replaced per joint and not checked).
+    pub fn validate(&self) -> Result<(), TuneError> {
+        self.scan.validate()?;
+        JointTuningParams {
+            inertia: 1.0,
+            ..self.tuning
+        }
+        .validate()?;
+        if let Some(r) = &self.reference_gains {
+            for g in r {
+                g.validate()?;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Per-joint result of [`tune_model_joints`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointReport {
@@ -869,6 +887,7 @@ pub fn tune_model_joints(
     model: &heavylift_model::Model,
     params: &ModelTuningParams,
 ) -> Result<ModelTuning, TuneError> {
+    params.validate()?;
     let scan = worst_case_inertias(model, &params.scan)?;
     if let Some(r) = &params.reference_gains {
         if r.len() != model.dof() {

@@ -12,7 +12,7 @@ use crate::error::TuneError;
 use crate::lti::BodeData;
 
 /// A vertical marker line on both panels.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BodeMarker {
     /// Frequency, Hz (markers outside the plotted range are skipped).
     pub frequency_hz: f64,
