@@ -549,8 +549,8 @@ fn bandwidth_of(
     }
     match bandwidth(&g, opts) {
         Ok(w) => Ok((true, Some(w / TWO_PI), g)),
-        Err(TuneError::Bandwidth(m)) if m.contains("lowest frequency") => {
-            Ok((true, Some(opts.omega_min / TWO_PI), g))
+        Err(TuneError::BandwidthBelowSearch { omega_min }) => {
+            Ok((true, Some(omega_min / TWO_PI), g))
         }
         Err(TuneError::Bandwidth(_)) => Ok((true, None, g)),
         Err(e) => Err(e),
@@ -1032,6 +1032,34 @@ mod tests {
             let g = closed_loop_state_space(&a.inner_loop.mechanics, &a.inner_loop.gains, u * 1.01)
                 .unwrap();
             assert!(!g.is_stable().unwrap());
+        }
+    }
+
+    #[test]
+    fn transfer_function_of_g_keeps_the_state_space_poles() {
+        // the damping ratio reported comes from the TF of G: its poles must be the
+        // eigenvalues of the closed-loop state matrix
+        for p in [
+            AdmittanceParams::full_scale_translation(),
+            AdmittanceParams::adept_payload2(),
+        ] {
+            let r = resolve_loop(&p).unwrap();
+            let g = closed_loop_state_space(&r.mechanics, &r.gains, p.admittance_gain).unwrap();
+            let ev = g.poles().unwrap();
+            let tf = g.to_transfer_function().unwrap();
+            let tp = tf.poles().unwrap();
+            assert_eq!(ev.len(), tp.len());
+            for e in &ev {
+                let d = tp
+                    .iter()
+                    .map(|z| (z - e).norm())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(d <= 1e-6 * e.norm().max(1.0), "{e}: {d}");
+            }
+            for w in [0.1, 1.0, 10.0, 100.0] {
+                let a = g.response(w);
+                assert!((a - tf.response(w)).norm() <= 1e-6 * a.norm().max(1e-6));
+            }
         }
     }
 }

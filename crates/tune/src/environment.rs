@@ -190,6 +190,10 @@ pub struct EnvironmentIdParams {
     pub min_peaks: usize,
     /// Fewest samples accepted. Range [10, 1e9]. Default 20.
     pub min_samples: usize,
+    /// Ignore the oscillation before this time, s (e.g. a contact transient before the
+    /// force step). `None`: start at the step, found as the first sample where
+    /// `|F − F_ss|` falls below half its initial value. Default `None`.
+    pub start_time: Option<f64>,
 }
 
 impl Default for EnvironmentIdParams {
@@ -202,6 +206,7 @@ impl Default for EnvironmentIdParams {
             peak_fraction: 0.02,
             min_peaks: 3,
             min_samples: 20,
+            start_time: None,
         }
     }
 }
@@ -215,7 +220,11 @@ impl EnvironmentIdParams {
         check_range("settle_fraction", self.settle_fraction, 0.01, 0.9)?;
         check_range("peak_fraction", self.peak_fraction, 0.0, 0.999)?;
         check_range("min_peaks", self.min_peaks as f64, 3.0, 1000.0)?;
-        check_range("min_samples", self.min_samples as f64, 10.0, 1e9)
+        check_range("min_samples", self.min_samples as f64, 10.0, 1e9)?;
+        if let Some(t) = self.start_time {
+            check_range("start_time", t, -1e12, 1e12)?;
+        }
+        Ok(())
     }
 }
 
@@ -472,8 +481,17 @@ pub fn identify_environment(
     let noise = (settled.iter().map(|v| (v - f_ss).powi(2)).sum::<f64>() / tail as f64).sqrt();
     let y: Vec<f64> = f.iter().map(|v| v - f_ss).collect();
     // step: the first sample after which |y| has fallen to half its initial value
-    let y0 = y[0].abs();
-    let start = (0..n).find(|&i| y[i].abs() < 0.5 * y0).unwrap_or(0);
+    let first = match params.start_time {
+        Some(ts) => t.iter().position(|&ti| ti >= ts).ok_or_else(|| {
+            TuneError::BadLog(format!(
+                "start_time {ts} s is after the last sample ({} s)",
+                t[n - 1]
+            ))
+        })?,
+        None => 0,
+    };
+    let y0 = y[first].abs();
+    let start = (first..n).find(|&i| y[i].abs() < 0.5 * y0).unwrap_or(first);
     let hysteresis = (3.0 * noise).max(1e-12 * f_ss.abs().max(1.0));
     let raw = half_cycle_extrema(t, &y, start, hysteresis);
     if raw.is_empty() {
@@ -482,8 +500,7 @@ pub fn identify_environment(
              the log must contain the oscillation after a force step"
         )));
     }
-    let first = raw[0].1;
-    let thr = (params.peak_fraction * first).max(4.0 * noise);
+    let thr = (params.peak_fraction * raw[0].1).max(4.0 * noise);
     let peaks: Vec<(f64, f64)> = raw.into_iter().take_while(|p| p.1 > thr).collect();
     if peaks.len() < params.min_peaks {
         return Err(TuneError::BadLog(format!(
@@ -575,35 +592,59 @@ mod tests {
         x_contact: f64,
         dir: f64,
     ) -> OwnedStepLog {
+        synth_steps(m, k, c, f0, &[(t_step, f1 - f0)], dt, t_end, x_contact, dir)
+    }
+
+    /// Unit step response of m ẍ + c ẋ + k x = k u: (x, ẋ) at time τ ≥ 0.
+    fn unit_step(m: f64, k: f64, c: f64, tau: f64) -> (f64, f64) {
         let wn = (k / m).sqrt();
         let zeta = c / (2.0 * (k * m).sqrt());
+        if zeta < 1.0 {
+            let s = zeta * wn;
+            let wd = wn * (1.0 - zeta * zeta).sqrt();
+            let e = (-s * tau).exp();
+            (
+                1.0 - e * ((wd * tau).cos() + s / wd * (wd * tau).sin()),
+                e * wn * wn / wd * (wd * tau).sin(),
+            )
+        } else {
+            // overdamped: two real poles
+            let r = (zeta * zeta - 1.0).sqrt();
+            let (p1, p2) = (-wn * (zeta - r), -wn * (zeta + r));
+            let a = p2 / (p2 - p1);
+            let b = -p1 / (p2 - p1);
+            (
+                1.0 - a * (p1 * tau).exp() - b * (p2 * tau).exp(),
+                -a * p1 * (p1 * tau).exp() - b * p2 * (p2 * tau).exp(),
+            )
+        }
+    }
+
+    /// Superposition of force steps `(time, ΔF)` from the preload `f0`.
+    #[allow(clippy::too_many_arguments)]
+    fn synth_steps(
+        m: f64,
+        k: f64,
+        c: f64,
+        f0: f64,
+        steps: &[(f64, f64)],
+        dt: f64,
+        t_end: f64,
+        x_contact: f64,
+        dir: f64,
+    ) -> OwnedStepLog {
         let mut log = OwnedStepLog::default();
-        let steps = (t_end / dt).round() as usize;
-        for i in 0..=steps {
+        let count = (t_end / dt).round() as usize;
+        for i in 0..=count {
             let t = i as f64 * dt;
-            let tau = (t - t_step).max(0.0);
-            let df = f1 - f0;
-            let (u, du) = if zeta < 1.0 {
-                let s = zeta * wn;
-                let wd = wn * (1.0 - zeta * zeta).sqrt();
-                let e = (-s * tau).exp();
-                (
-                    1.0 - e * ((wd * tau).cos() + s / wd * (wd * tau).sin()),
-                    e * wn * wn / wd * (wd * tau).sin(),
-                )
-            } else {
-                // overdamped: two real poles
-                let r = (zeta * zeta - 1.0).sqrt();
-                let (p1, p2) = (-wn * (zeta - r), -wn * (zeta + r));
-                let a = p2 / (p2 - p1);
-                let b = -p1 / (p2 - p1);
-                (
-                    1.0 - a * (p1 * tau).exp() - b * (p2 * tau).exp(),
-                    -a * p1 * (p1 * tau).exp() - b * p2 * (p2 * tau).exp(),
-                )
-            };
-            let pen = f0 / k + df / k * u;
-            let pen_rate = df / k * du;
+            let (mut pen, mut pen_rate) = (f0 / k, 0.0);
+            for &(ts, df) in steps {
+                if t >= ts {
+                    let (u, du) = unit_step(m, k, c, t - ts);
+                    pen += df / k * u;
+                    pen_rate += df / k * du;
+                }
+            }
             log.time.push(t);
             log.force.push(k * pen + c * pen_rate);
             log.position.push(x_contact + dir * pen);
@@ -790,5 +831,39 @@ mod tests {
         assert!((r.stiffness / k - 1.0).abs() < 0.02, "{}", r.stiffness / k);
         assert!((r.natural_frequency_rad_s / (k / m).sqrt() - 1.0).abs() < 0.01);
         assert!((r.environment_damping / c - 1.0).abs() < 0.03);
+    }
+
+    #[test]
+    fn start_time_skips_an_earlier_transient() {
+        // press to 100 N, then step down to 60 N at 0.3 s: the automatic start would take the
+        // first press's overshoot as a half-cycle; start_time isolates the last step.
+        let (m, k, c) = (96.5, 1.99e5, 931.4);
+        let log = synth_steps(
+            m,
+            k,
+            c,
+            0.0,
+            &[(0.0, 100.0), (0.3, -40.0)],
+            2e-4,
+            1.2,
+            0.3,
+            1.0,
+        );
+        let p = EnvironmentIdParams {
+            start_time: Some(0.3),
+            ..Default::default()
+        };
+        let r = identify_environment(&log.as_log(), &p).unwrap();
+        assert!((r.stiffness / k - 1.0).abs() < 0.02);
+        assert!((r.natural_frequency_rad_s / (k / m).sqrt() - 1.0).abs() < 0.02);
+        assert!((r.environment_damping / c - 1.0).abs() < 0.02);
+        let late = EnvironmentIdParams {
+            start_time: Some(5.0),
+            ..Default::default()
+        };
+        let e = identify_environment(&log.as_log(), &late)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("start_time"), "{e}");
     }
 }

@@ -31,6 +31,13 @@ pub enum TuneError {
     /// No −3 dB crossing in the searched band.
     #[error("bandwidth not found: {0}")]
     Bandwidth(String),
+    /// The response is already below −3 dB at the lowest frequency searched: the bandwidth
+    /// is below `omega_min` (rad/s).
+    #[error("bandwidth is below the lowest frequency searched ({omega_min} rad/s)")]
+    BandwidthBelowSearch {
+        /// Lowest frequency searched, rad/s.
+        omega_min: f64,
+    },
     /// The closed loop is unstable where stability is required.
     #[error("unstable closed loop: {0}")]
     Unstable(String),

@@ -80,8 +80,9 @@ impl BandwidthOptions {
     }
 }
 
-/// −3 dB bandwidth in rad/s (see the module doc). Errors: zero or non-finite DC gain, the
-/// response already below −3 dB at `omega_min`, or no crossing below `omega_max`.
+/// −3 dB bandwidth in rad/s (see the module doc). Errors: zero or non-finite DC gain
+/// ([`TuneError::Bandwidth`]), the response already below −3 dB at `omega_min`
+/// ([`TuneError::BandwidthBelowSearch`]), or no crossing below `omega_max`.
 pub fn bandwidth<S: FrequencyResponse + ?Sized>(
     sys: &S,
     opts: &BandwidthOptions,
@@ -107,10 +108,9 @@ pub fn bandwidth<S: FrequencyResponse + ?Sized>(
     let n = ((lmax - lmin) / std::f64::consts::LN_10 * opts.points_per_decade).ceil() as usize;
     let n = n.max(2);
     if below(opts.omega_min)? {
-        return Err(TuneError::Bandwidth(format!(
-            "|G| is already below −3 dB at the lowest frequency searched ({} rad/s)",
-            opts.omega_min
-        )));
+        return Err(TuneError::BandwidthBelowSearch {
+            omega_min: opts.omega_min,
+        });
     }
     let mut prev = lmin;
     for i in 1..=n {
@@ -416,6 +416,11 @@ mod tests {
         assert!(matches!(
             bandwidth(&hp, &BandwidthOptions::default()),
             Err(TuneError::Bandwidth(_))
+        ));
+        let slow = TransferFunction::from_descending(&[1.0], &[1e5, 1.0]).unwrap();
+        assert!(matches!(
+            bandwidth(&slow, &BandwidthOptions::default()),
+            Err(TuneError::BandwidthBelowSearch { .. })
         ));
         // a very fast pole: no crossing below omega_max
         let fast = TransferFunction::from_descending(&[1.0], &[1e-9, 1.0]).unwrap();
