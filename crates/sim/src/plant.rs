@@ -294,6 +294,10 @@ pub struct Plant {
     elem_acc_free: DVector<f64>,
     load_force: DVector<f64>,
     stuck: Vec<bool>,
+    /// Which elements the friction solve holds (sticking branch), this step.
+    sticking: Vec<bool>,
+    /// Matrix of the exact sticking-set solve, n × n.
+    polish: DMatrix<f64>,
     // outputs of the last step
     base_motion: BaseMotion,
     last_contact: Option<ContactOutput>,
@@ -379,6 +383,8 @@ impl Plant {
             elem_acc_free: DVector::zeros(n),
             load_force: DVector::zeros(n),
             stuck: vec![false; n],
+            sticking: vec![false; n],
+            polish: DMatrix::zeros(n, n),
             base_motion: BaseMotion::at_rest(0.0, gravity),
             last_contact: None,
             contact_wrench_world: crate::wrench::Wrench::zero(),
@@ -677,11 +683,16 @@ impl Plant {
 
     fn solve_friction(&mut self, dt: f64) -> Result<(), StepError> {
         let n = self.model.dof();
-        self.friction_force.fill(0.0);
         let f = &self.params.friction;
         let brake = self.brake;
         if !f.enabled && !brake {
+            self.friction_force.fill(0.0);
             return Ok(());
+        }
+        // Warm start from the previous step's forces (kept in `friction_force`): at rest
+        // they are already the solution, so the sweeps below exit at once.
+        if self.friction_force.iter().any(|v| !v.is_finite()) {
+            self.friction_force.fill(0.0);
         }
         // Element velocities, free accelerations, friction levels.
         let shaft = self.params.actuation.shaft_rad_per_m();
@@ -741,7 +752,9 @@ impl Plant {
             let mut change = 0.0f64;
             for k in 0..n {
                 let wkk = self.delassus[(k, k)];
-                if !(wkk > 0.0) || self.breakaway[k] <= 0.0 {
+                if wkk.is_nan() || wkk <= 0.0 || self.breakaway[k] <= 0.0 {
+                    self.sticking[k] = false;
+                    self.friction_force[k] = 0.0;
                     continue;
                 }
                 let mut others = 0.0;
@@ -752,7 +765,8 @@ impl Plant {
                 }
                 let v_star = self.elem_vel[k] + dt * (self.elem_acc_free[k] + others);
                 let f_stick = -v_star / (dt * wkk);
-                let new = if f_stick.abs() <= self.breakaway[k] {
+                self.sticking[k] = f_stick.abs() <= self.breakaway[k];
+                let new = if self.sticking[k] {
                     f_stick
                 } else {
                     -self.kinetic[k].max(0.0) * v_star.signum()
@@ -764,6 +778,7 @@ impl Plant {
                 break;
             }
         }
+        self.polish_sticking(dt);
         // q̈ += A f
         for c in 0..n {
             let mut s = 0.0;
@@ -773,6 +788,54 @@ impl Plant {
             self.qdd[c] += s;
         }
         Ok(())
+    }
+
+    /// Exact solve of the sticking set found by the sweeps. Gauss-Seidel converges only
+    /// linearly (spectral radius ≈ 0.73 for the heavy-lift arm's coupled actuators), so after
+    /// 30 sweeps a stuck element keeps a residual velocity and creeps. With the sliding forces
+    /// fixed, the sticking forces solve `W_SS f_S = −(v_S/dt + a_S + W_SK f_K)` (end-of-step
+    /// velocity exactly zero). The solution is accepted when every sticking force stays within
+    /// its breakaway level; otherwise the sweep result is kept. Uses `polish` and the `chol`
+    /// and `col` scratch (free by now).
+    fn polish_sticking(&mut self, dt: f64) {
+        let n = self.model.dof();
+        let mut any = false;
+        for r in 0..n {
+            let sr = self.sticking[r];
+            for c in 0..n {
+                self.polish[(r, c)] = if sr && self.sticking[c] {
+                    self.delassus[(r, c)]
+                } else if r == c {
+                    1.0
+                } else {
+                    0.0
+                };
+            }
+            if sr {
+                any = true;
+                let mut s = self.elem_vel[r] / dt + self.elem_acc_free[r];
+                for j in 0..n {
+                    if !self.sticking[j] {
+                        s += self.delassus[(r, j)] * self.friction_force[j];
+                    }
+                }
+                self.col[r] = -s;
+            } else {
+                self.col[r] = self.friction_force[r];
+            }
+        }
+        if !any || !cholesky_into(&self.polish, &mut self.chol) {
+            return;
+        }
+        cholesky_solve_in_place(&self.chol, &mut self.col);
+        let within = (0..n).all(|k| !self.sticking[k] || (self.col[k].is_finite() && self.col[k].abs() <= self.breakaway[k]));
+        if within {
+            for k in 0..n {
+                if self.sticking[k] {
+                    self.friction_force[k] = self.col[k];
+                }
+            }
+        }
     }
 
     /// Force transmitted by each linear actuator (the load cells), N.
