@@ -20,7 +20,7 @@ fn run(m: &mut ContactModel, state: &PayloadState) -> usize {
 }
 
 /// Light payload, both lugs 10 mm into the slot, pressed up on the slot ceiling and against
-/// one slot wall (≈ 50 contacts), small sliding twist so friction is exercised.
+/// one slot wall (28 contacts), small sliding twist so friction is exercised.
 #[divan::bench]
 fn slotted_wing_light_payload_in_slot(bencher: divan::Bencher) {
     let wing = SlottedWingParams {
@@ -66,7 +66,7 @@ fn slotted_wing_light_payload_free(bencher: divan::Bencher) {
     bencher.bench_local(|| run(&mut m, &state));
 }
 
-/// Light payload pressed flat on the flat wing (70 contacts).
+/// Light payload pressed flat on the flat wing (24 contacts).
 #[divan::bench]
 fn flat_wing_press(bencher: divan::Bencher) {
     let p = LightPayloadParams::default();

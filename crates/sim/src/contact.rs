@@ -36,6 +36,12 @@
 //! several times per step; call `step` exactly once per accepted step).
 //!
 //! # Cost and allocation
+//! Per step: one pose composition per shape (block and each cut) into a payload→shape 3×3
+//! frame; per primitive a box-vs-AABB broad phase per solid and a cut culling (cuts farther
+//! than [`crate::environment::CUT_CULL_MARGIN_M`] from the primitive are skipped); per sample
+//! one 3×3 product and a closed-form box distance per remaining shape, early-out as soon as the
+//! sample is outside the block or inside a cut. Light payload pressed into the slotted wing
+//! (255 samples, 28 contacts): ≈ 2.5 µs per step on one core (benches/contact.rs).
 //! Everything is preallocated by [`ContactModel::new`]; `step`/`evaluate` do not allocate.
 //! When more than `max_contacts` points penetrate, the extra ones are dropped (deterministically,
 //! the highest sample indices) and counted in [`ContactOutput::overflow_count`].
@@ -43,7 +49,7 @@
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::environment::{Environment, MAX_SOLIDS};
+use crate::environment::{Environment, ShapeFrame, MAX_SOLIDS};
 use crate::error::{ensure, ensure_non_negative, ensure_positive, ConfigError, StepError};
 use crate::payload::PayloadGeometry;
 use crate::wrench::Wrench;
@@ -288,9 +294,13 @@ pub struct ContactModel {
     mounts: Vec<MountState>,
     mount_axis: Vec<Vector3<f64>>,
     solid_pose_now: Vec<Isometry3<f64>>,
-    solid_from_payload: Vec<Isometry3<f64>>,
     solid_velocity: Vec<Vector3<f64>>,
     reaction: Vec<Vector3<f64>>,
+    /// Shape frames of all solids, `frame_offset[j]..frame_offset[j] + frame_count` for j.
+    frames: Vec<ShapeFrame>,
+    frame_offset: Vec<usize>,
+    /// Relevant-cut mask per solid for the primitive being processed.
+    cut_masks: Vec<u64>,
 }
 
 impl ContactModel {
@@ -311,14 +321,22 @@ impl ContactModel {
             .map(|s| s.mount.map(|m| m.axis()).unwrap_or_else(Vector3::zeros))
             .collect();
         let solid_pose_now = env.solids.iter().map(|s| s.pose_world).collect();
+        let mut frame_offset = Vec::with_capacity(n);
+        let mut total = 0;
+        for s in &env.solids {
+            frame_offset.push(total);
+            total += s.frame_count();
+        }
         Ok(Self {
+            frames: vec![ShapeFrame::default(); total],
+            frame_offset,
+            cut_masks: vec![u64::MAX; n],
             prev: Vec::with_capacity(params.max_contacts),
             next: Vec::with_capacity(params.max_contacts),
             contacts: Vec::with_capacity(params.max_contacts),
             mounts: vec![MountState::default(); n],
             mount_axis,
             solid_pose_now,
-            solid_from_payload: vec![Isometry3::identity(); n],
             solid_velocity: vec![Vector3::zeros(); n],
             reaction: vec![Vector3::zeros(); n],
             env,
@@ -466,27 +484,32 @@ impl ContactModel {
             mounts,
             mount_axis,
             solid_pose_now,
-            solid_from_payload,
             solid_velocity,
             reaction,
+            frames,
+            frame_offset,
+            cut_masks,
         } = self;
         next.clear();
         contacts.clear();
         let x_p = state.pose_world;
         let origin = Point3::from(x_p.translation.vector);
         for (i, s) in env.solids.iter().enumerate() {
-            let (Some(m), Some(a), Some(pose), Some(rel), Some(vel), Some(r)) = (
+            let (Some(m), Some(a), Some(pose), Some(vel), Some(r)) = (
                 mounts.get(i),
                 mount_axis.get(i),
                 solid_pose_now.get_mut(i),
-                solid_from_payload.get_mut(i),
                 solid_velocity.get_mut(i),
                 reaction.get_mut(i),
             ) else {
                 continue;
             };
             *pose = Translation3::from(a * m.displacement_m) * s.pose_world;
-            *rel = pose.inv_mul(&x_p);
+            if let Some(off) = frame_offset.get(i) {
+                if let Some(fr) = frames.get_mut(*off..*off + s.frame_count()) {
+                    s.update_frames(pose, &x_p, fr);
+                }
+            }
             *vel = a * m.velocity_m_s;
             *r = Vector3::zeros();
         }
@@ -497,26 +520,26 @@ impl ContactModel {
         let mut cursor = 0usize;
         let points = payload.points();
         for prim in 0..payload.primitives().len() {
-            let (Some((start, end)), Some((center, radius))) =
-                (payload.range(prim), payload.bound(prim))
+            let (Some((start, end)), Some((center, half))) =
+                (payload.range(prim), payload.bound_box(prim))
             else {
                 continue;
             };
-            // Broad phase: primitive bounding sphere against each solid's block AABB.
+            let radius = half.norm();
+            // Broad phase: the primitive's bounding box (an oriented box in the block frame)
+            // against each solid's block AABB, then its bounding sphere against each cut
+            // (cuts far from the primitive are skipped for its points).
             let mut mask = 0u64;
             for (j, s) in env.solids.iter().enumerate() {
-                let Some(rel) = solid_from_payload.get(j) else {
+                let (Some(&off), Some(cm)) = (frame_offset.get(j), cut_masks.get_mut(j)) else {
                     continue;
                 };
-                let c = rel * center;
-                let a = s.aabb_solid();
-                let mut d2 = 0.0;
-                for k in 0..3 {
-                    let e = (a.mins[k] - c[k]).max(0.0).max(c[k] - a.maxs[k]);
-                    d2 += e * e;
-                }
-                if d2 <= radius * radius {
+                let Some(fr) = frames.get(off..off + s.frame_count()) else {
+                    continue;
+                };
+                if s.box_may_touch(fr, &center, &half) {
                     mask |= 1u64 << j;
+                    *cm = s.relevant_cuts(fr, &center, radius);
                 }
             }
             if mask == 0 {
@@ -531,17 +554,24 @@ impl ContactModel {
                 while m != 0 {
                     let j = m.trailing_zeros() as usize;
                     m &= m - 1;
-                    let (Some(s), Some(rel), Some(pose_s), Some(v_s), Some(reac)) = (
-                        env.solids.get(j),
-                        solid_from_payload.get(j),
+                    let (Some(s), Some(&off)) = (env.solids.get(j), frame_offset.get(j)) else {
+                        continue;
+                    };
+                    let (Some(fr), Some(&cm)) =
+                        (frames.get(off..off + s.frame_count()), cut_masks.get(j))
+                    else {
+                        continue;
+                    };
+                    let Some((depth, n, feature)) =
+                        s.penetration_in_frames(fr, &sp.position_payload, sp.radius, cm)
+                    else {
+                        continue;
+                    };
+                    let (Some(pose_s), Some(v_s), Some(reac)) = (
                         solid_pose_now.get(j),
                         solid_velocity.get(j),
                         reaction.get_mut(j),
                     ) else {
-                        continue;
-                    };
-                    let p_s = rel * sp.position_payload;
-                    let Some((depth, n_s, feature)) = s.penetration(&p_s, sp.radius) else {
                         continue;
                     };
                     if contacts.len() >= p.max_contacts {
@@ -555,7 +585,6 @@ impl ContactModel {
                     let previous = prev
                         .get(cursor)
                         .filter(|r| r.key == key && r.feature == feature);
-                    let n = pose_s.rotation * n_s;
                     let point = x_p * sp.position_payload - n * sp.radius;
                     let v_point = state.linear_velocity_world
                         + state.angular_velocity_world.cross(&(point - origin));

@@ -23,7 +23,7 @@
 //! a displacement that is contact state (see [`crate::contact`]), modelling a workpiece that
 //! yields ("tips", thesis section 4.4.2) when pushed harder than a threshold.
 
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::{Ball, Cone, Cuboid, Cylinder};
@@ -33,6 +33,11 @@ use crate::error::{ensure, ensure_non_negative, ensure_positive, ConfigError};
 
 /// Maximum number of solids in one environment (contact broad phase uses a 64-bit mask).
 pub const MAX_SOLIDS: usize = 64;
+
+/// Margin of the per-primitive cut culling \[m\]: a cut farther than this from a payload
+/// primitive's bounding sphere is ignored for that primitive. Exact as long as no sample
+/// penetrates deeper than this (a penetration of 2 cm means the simulation has failed).
+pub const CUT_CULL_MARGIN_M: f64 = 0.02;
 
 /// Distance below which a projection is treated as degenerate (point on the surface) \[m\].
 const DEGENERATE_DISTANCE: f64 = 1e-12;
@@ -129,8 +134,13 @@ impl ConvexShape {
     }
 
     /// Signed distance (negative inside) and outward unit normal at the nearest boundary
-    /// point, both in the shape's local frame. Allocation-free.
+    /// point, both in the shape's local frame. Allocation-free. Boxes use a closed form (the
+    /// same result as parry's projection, cheaper); the other shapes use parry's projection.
+    #[inline]
     pub fn signed_distance(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+        if let Self::Cuboid(c) = self {
+            return cuboid_signed_distance(&c.half_extents, p);
+        }
         let (inside, q) = self.project(p);
         let d = q - p;
         let dist = d.norm();
@@ -151,6 +161,72 @@ impl ConvexShape {
             (-dist, d / dist)
         } else {
             (dist, -d / dist)
+        }
+    }
+}
+
+/// Exact signed distance to a box of half extents `h` centred at the origin, with the outward
+/// normal of the nearest face (inside) or the direction from the box (outside).
+#[inline]
+fn cuboid_signed_distance(h: &Vector3<f64>, q: &Point3<f64>) -> (f64, Vector3<f64>) {
+    let d = q.coords.abs() - h;
+    if d.x > 0.0 || d.y > 0.0 || d.z > 0.0 {
+        let e = d.sup(&Vector3::zeros());
+        let dist = e.norm();
+        let n = Vector3::new(e.x.copysign(q.x), e.y.copysign(q.y), e.z.copysign(q.z)) / dist;
+        (dist, n)
+    } else {
+        let (mut i, mut m) = (0usize, d.x);
+        if d.y > m {
+            i = 1;
+            m = d.y;
+        }
+        if d.z > m {
+            i = 2;
+            m = d.z;
+        }
+        let mut n = Vector3::zeros();
+        n[i] = 1f64.copysign(q[i]);
+        (m, n)
+    }
+}
+
+/// Per-step precomputed map from payload coordinates into one shape's local frame, and the
+/// rotation back to the world (see [`Solid::update_frames`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShapeFrame {
+    /// Rotation shape ← payload.
+    pub rotation: Matrix3<f64>,
+    /// Translation shape ← payload \[m\].
+    pub translation: Vector3<f64>,
+    /// Rotation world ← shape.
+    pub to_world: Matrix3<f64>,
+}
+
+impl Default for ShapeFrame {
+    fn default() -> Self {
+        Self {
+            rotation: Matrix3::identity(),
+            translation: Vector3::zeros(),
+            to_world: Matrix3::identity(),
+        }
+    }
+}
+
+impl ShapeFrame {
+    #[inline]
+    fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.rotation * p.coords + self.translation)
+    }
+
+    fn new(shape_from_payload: &Isometry3<f64>, world_from_shape: &Isometry3<f64>) -> Self {
+        Self {
+            rotation: shape_from_payload
+                .rotation
+                .to_rotation_matrix()
+                .into_inner(),
+            translation: shape_from_payload.translation.vector,
+            to_world: world_from_shape.rotation.to_rotation_matrix().into_inner(),
         }
     }
 }
@@ -256,6 +332,8 @@ pub struct Solid {
     pub mount: Option<SlidingMountParams>,
     /// Block AABB in the solid frame (computed by [`Solid::new`]).
     aabb_solid: Aabb,
+    /// Block AABB in the block frame.
+    aabb_block: Aabb,
 }
 
 impl Solid {
@@ -266,7 +344,8 @@ impl Solid {
         block_pose: Isometry3<f64>,
         pose_world: Isometry3<f64>,
     ) -> Self {
-        let aabb_solid = block.local_aabb().transform_by(&block_pose);
+        let aabb_block = block.local_aabb();
+        let aabb_solid = aabb_block.transform_by(&block_pose);
         Self {
             name: name.to_string(),
             block,
@@ -275,6 +354,7 @@ impl Solid {
             pose_world,
             mount: None,
             aabb_solid,
+            aabb_block,
         }
     }
 
@@ -385,6 +465,137 @@ impl Solid {
             }
         };
         Some((radius - phi, normal, feature))
+    }
+}
+
+impl Solid {
+    /// Number of [`ShapeFrame`]s this solid needs (block + cuts).
+    pub fn frame_count(&self) -> usize {
+        1 + self.cuts.len()
+    }
+
+    /// Fills `out[0]` (block) and `out[1..]` (cuts) for the current poses world ← solid and
+    /// world ← payload. Allocation-free; extra entries of `out` are left untouched.
+    pub fn update_frames(
+        &self,
+        world_from_solid: &Isometry3<f64>,
+        world_from_payload: &Isometry3<f64>,
+        out: &mut [ShapeFrame],
+    ) {
+        let solid_from_payload = world_from_solid.inv_mul(world_from_payload);
+        let mut it = out.iter_mut();
+        if let Some(f) = it.next() {
+            *f = ShapeFrame::new(
+                &self.block_pose.inv_mul(&solid_from_payload),
+                &(world_from_solid * self.block_pose),
+            );
+        }
+        for (c, f) in self.cuts.iter().zip(it) {
+            *f = ShapeFrame::new(
+                &c.pose.inv_mul(&solid_from_payload),
+                &(world_from_solid * c.pose),
+            );
+        }
+    }
+
+    /// Whether a box (centre `center_payload`, half extents `half_payload`, axis-aligned in the
+    /// payload frame) overlaps the block's AABB (in the block frame), using `frames[0]`.
+    pub fn box_may_touch(
+        &self,
+        frames: &[ShapeFrame],
+        center_payload: &Point3<f64>,
+        half_payload: &Vector3<f64>,
+    ) -> bool {
+        let Some(f) = frames.first() else {
+            return false;
+        };
+        let c = f.apply(center_payload);
+        let h = f.rotation.abs() * half_payload;
+        let a = &self.aabb_block;
+        (0..3).all(|k| c[k] + h[k] >= a.mins[k] && c[k] - h[k] <= a.maxs[k])
+    }
+
+    /// Bit mask of the cuts (index < 64) that come within [`CUT_CULL_MARGIN_M`] of a sphere
+    /// (`center_payload`, `radius`) given in payload coordinates, using the frames of
+    /// [`Solid::update_frames`]. A culled cut can neither contain a point of the sphere nor be
+    /// the nearest boundary of a point less than the margin deep.
+    pub fn relevant_cuts(
+        &self,
+        frames: &[ShapeFrame],
+        center_payload: &Point3<f64>,
+        radius: f64,
+    ) -> u64 {
+        let mut mask = 0u64;
+        let reach = radius + CUT_CULL_MARGIN_M;
+        for (i, (c, f)) in self
+            .cuts
+            .iter()
+            .zip(frames.iter().skip(1))
+            .enumerate()
+            .take(64)
+        {
+            let q = f.apply(center_payload);
+            let a = c.shape.local_aabb();
+            let mut d2 = 0.0;
+            for k in 0..3 {
+                let e = (a.mins[k] - q[k]).max(0.0).max(q[k] - a.maxs[k]);
+                d2 += e * e;
+            }
+            if d2 <= reach * reach {
+                mask |= 1u64 << i;
+            }
+        }
+        mask
+    }
+
+    /// [`Solid::penetration`] for a point in **payload** coordinates using frames from
+    /// [`Solid::update_frames`]; the normal is returned in the **world** frame. This is the
+    /// contact model's hot path (one 3×3 product per shape, closed-form boxes).
+    /// Only cuts whose bit is set in `cut_mask` are evaluated (cuts with index ≥ 64 always
+    /// are); see [`Solid::relevant_cuts`].
+    #[inline]
+    pub fn penetration_in_frames(
+        &self,
+        frames: &[ShapeFrame],
+        p_payload: &Point3<f64>,
+        radius: f64,
+        cut_mask: u64,
+    ) -> Option<(f64, Vector3<f64>, u8)> {
+        let (fb, fcuts) = frames.split_first()?;
+        let q = fb.apply(p_payload);
+        let a = &self.aabb_block;
+        if q.x < a.mins.x - radius
+            || q.y < a.mins.y - radius
+            || q.z < a.mins.z - radius
+            || q.x > a.maxs.x + radius
+            || q.y > a.maxs.y + radius
+            || q.z > a.maxs.z + radius
+        {
+            return None;
+        }
+        let (mut phi, mut n) = self.block.signed_distance(&q);
+        if phi >= radius {
+            return None;
+        }
+        let mut to_world = &fb.to_world;
+        let mut feature = 0u8;
+        for (i, (c, f)) in self.cuts.iter().zip(fcuts).enumerate() {
+            if i < 64 && cut_mask & (1u64 << i) == 0 {
+                continue;
+            }
+            let (phi_c, n_c) = c.shape.signed_distance(&f.apply(p_payload));
+            let phi_i = -phi_c;
+            if phi_i >= radius {
+                return None;
+            }
+            if phi_i > phi {
+                phi = phi_i;
+                n = -n_c;
+                to_world = &f.to_world;
+                feature = (i + 1).min(u8::MAX as usize) as u8;
+            }
+        }
+        Some((radius - phi, to_world * n, feature))
     }
 }
 

@@ -172,8 +172,9 @@ pub struct PayloadGeometry {
     points: Vec<SamplePoint>,
     /// `[start, end)` of each primitive's points.
     ranges: Vec<(u32, u32)>,
-    /// Bounding sphere (centre payload frame, radius incl. sample radii) per primitive.
-    bounds: Vec<(Point3<f64>, f64)>,
+    /// Bounding box of each primitive's samples (centre and half extents, payload frame,
+    /// inflated by the sample radii).
+    bounds: Vec<(Point3<f64>, Vector3<f64>)>,
 }
 
 impl PayloadGeometry {
@@ -197,9 +198,35 @@ impl PayloadGeometry {
         self.ranges.get(i).map(|&(a, b)| (a as usize, b as usize))
     }
 
-    /// Bounding sphere of primitive `i` (payload frame).
+    /// Bounding sphere of primitive `i`'s samples (centre in the payload frame, radius).
     pub fn bound(&self, i: usize) -> Option<(Point3<f64>, f64)> {
+        self.bounds.get(i).map(|(c, h)| (*c, h.norm()))
+    }
+
+    /// Axis-aligned (payload frame) bounding box of primitive `i`'s samples: centre and half
+    /// extents, inflated by the sample radii.
+    pub fn bound_box(&self, i: usize) -> Option<(Point3<f64>, Vector3<f64>)> {
         self.bounds.get(i).copied()
+    }
+
+    fn recompute_bounds(&mut self) {
+        self.bounds.clear();
+        for &(a, b) in &self.ranges {
+            let pts = &self.points[a as usize..b as usize];
+            let mut lo = Vector3::repeat(f64::INFINITY);
+            let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+            for p in pts {
+                let r = Vector3::repeat(p.radius);
+                lo = lo.inf(&(p.position_payload.coords - r));
+                hi = hi.sup(&(p.position_payload.coords + r));
+            }
+            if pts.is_empty() {
+                lo = Vector3::zeros();
+                hi = Vector3::zeros();
+            }
+            self.bounds
+                .push((Point3::from(0.5 * (lo + hi)), 0.5 * (hi - lo)));
+        }
     }
 
     /// Adds a box primitive sampled on `faces`.
@@ -248,7 +275,6 @@ impl PayloadGeometry {
             pose,
             &pts,
             0.0,
-            h.norm(),
         )
     }
 
@@ -314,7 +340,6 @@ impl PayloadGeometry {
             pose,
             &pts,
             0.0,
-            (half_height * half_height + radius * radius).sqrt(),
         )
     }
 
@@ -332,7 +357,6 @@ impl PayloadGeometry {
             pose,
             &[Point3::origin()],
             radius,
-            radius,
         )
     }
 
@@ -343,7 +367,6 @@ impl PayloadGeometry {
         pose: Isometry3<f64>,
         local_points: &[Point3<f64>],
         radius: f64,
-        bound_radius: f64,
     ) -> Result<usize, ConfigError> {
         ensure(
             pose.translation.vector.iter().all(|x| x.is_finite())
@@ -386,8 +409,7 @@ impl PayloadGeometry {
         self.primitives
             .push(PayloadPrimitive { label, shape, pose });
         self.ranges.push((start as u32, end as u32));
-        self.bounds
-            .push((Point3::from(pose.translation.vector), bound_radius + radius));
+        self.recompute_bounds();
         Ok(idx)
     }
 
@@ -415,9 +437,7 @@ impl PayloadGeometry {
         for s in &mut g.points {
             s.position_payload = new_from_old * s.position_payload;
         }
-        for b in &mut g.bounds {
-            b.0 = new_from_old * b.0;
-        }
+        g.recompute_bounds();
         g
     }
 

@@ -241,7 +241,9 @@ pub struct LightPayloadParams {
     pub body_length_m: f64,
     /// Whether the body's upper half carries sample points; default true.
     pub include_body: bool,
-    /// Lug sampling; default 12.7 mm spacing.
+    /// Lug sampling; default 25.4 mm spacing, i.e. 3 × 4 × 4 samples (the top edge rows
+    /// always lie inside the 38.1 mm slot once a lug has entered it, so the wall is felt at
+    /// every insertion depth; halve it for finer contact at ~3× the cost).
     pub lug_sampling: SamplingParams,
     /// Body sampling; default 0.1 m spacing, 16 points per circle (upper half sampled).
     pub body_sampling: SamplingParams,
@@ -258,7 +260,10 @@ impl Default for LightPayloadParams {
             body_radius_m: 0.1905,
             body_length_m: 1.8,
             include_body: true,
-            lug_sampling: SamplingParams::default(),
+            lug_sampling: SamplingParams {
+                max_spacing_m: 0.0254,
+                circle_points: 16,
+            },
             body_sampling: SamplingParams {
                 max_spacing_m: 0.1,
                 circle_points: 16,

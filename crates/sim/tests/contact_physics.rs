@@ -93,6 +93,10 @@ fn energy_never_grows_with_friction_and_contact() {
         let e = body.mechanical_energy() + out.stored_energy_j;
         max_excess = max_excess.max(e - (e0 + allowance));
     }
+    eprintln!(
+        "energy: e0 {e0:.6} J, onset allowance {allowance:.3e} J, max excess {max_excess:.3e} J, final {:.6} J",
+        body.mechanical_energy()
+    );
     assert!(
         touched && slid,
         "the scenario must exercise contact and sliding"
@@ -145,6 +149,10 @@ fn tangential_force_below_static_limit_does_not_creep() {
             .sum();
     }
     let creep = (body.pose.translation.vector - x0).norm();
+    eprintln!(
+        "stick: creep {creep:.3e} m over 2 s, friction {} N vs applied {} N",
+        friction.x, f.x
+    );
     assert!(creep < 1e-6, "creep {creep} m over 2 s");
     assert!((friction.x + f.x).abs() < 1e-3 * f.x, "friction {friction}");
 }
@@ -171,10 +179,12 @@ fn sliding_friction_is_dynamic_coefficient_times_normal_force() {
         let ratio = fr.norm() / (0.26 * out.total_normal_force_n);
         worst = worst.max((ratio - 1.0).abs());
     }
+    eprintln!("slide: worst |F_t/(μd N) − 1| = {worst:.3e}");
     assert!(worst < 0.02, "friction/(μd N) off by {worst}");
     // Kinematic check: a = (F − μd m g)/m.
     let a = (body.velocity.x - v0) / (0.8 - t0);
     let expected = (f.x - 0.26 * m * G) / m;
+    eprintln!("slide: a {a:.6} vs (F − μd m g)/m {expected:.6} m/s²");
     assert!(
         ((a - expected) / expected).abs() < 0.02,
         "a {a} vs {expected}"
@@ -198,6 +208,11 @@ fn steady_normal_force_equals_applied_and_penetration_is_f_over_k() {
     assert!((out.total_normal_force_n - load).abs() < 5e-3 * load);
     assert!((out.wrench_world.force.z - load).abs() < 5e-3 * load);
     let penetration = r - body.pose.translation.vector.z;
+    eprintln!(
+        "press sphere: N {} vs {load} N, penetration {penetration:.6e} vs F/k {:.6e} m",
+        out.total_normal_force_n,
+        load / k
+    );
     assert!(
         (penetration - load / k).abs() < 5e-3 * load / k,
         "{penetration} vs {}",
@@ -214,6 +229,10 @@ fn steady_normal_force_equals_applied_and_penetration_is_f_over_k() {
     assert!((out.total_normal_force_n - load).abs() < 5e-3 * load);
     let penetration = HALF - body.pose.translation.vector.z;
     let expected = load / out.normal_stiffness_n_per_m;
+    eprintln!(
+        "press cube: N {} vs {load} N, penetration {penetration:.6e} vs F/Σk {expected:.6e} m",
+        out.total_normal_force_n
+    );
     assert!((penetration - expected).abs() < 5e-3 * expected);
 }
 

@@ -225,10 +225,10 @@ fn flat_wing_press_and_corner_normals() {
             &Point3::origin(),
         )
         .unwrap();
-    // Both lug tops (5 × 7 samples each) press; the force on the payload points out of the
+    // Both lug tops (3 × 4 samples each) press; the force on the payload points out of the
     // wing (−y), its magnitude is Σk·δ.
-    assert_eq!(out.contact_count, 70);
-    assert!((out.wrench_world.force - Vector3::new(0.0, -70.0 * 2.7e6 * 1e-5, 0.0)).norm() < 1e-6);
+    assert_eq!(out.contact_count, 24);
+    assert!((out.wrench_world.force - Vector3::new(0.0, -24.0 * 2.7e6 * 1e-5, 0.0)).norm() < 1e-6);
     assert!(out.wrench_world.torque.norm() < 1e-6, "symmetric press");
 
     // Concave corner: a peg pushed into the corner along (1, 1) touches both walls.
