@@ -221,11 +221,19 @@ pub struct ContactOutput {
     /// Sum of the normal stiffnesses `w k` of the active contacts [N/m] (the contact's
     /// translational stiffness for a flat press: penetration ≈ force / this).
     pub normal_stiffness_n_per_m: f64,
+    /// Sum of the normal dampings `w c` of the active contacts \[N·s/m\].
+    pub normal_damping_n_s_per_m: f64,
     /// Largest penetration \[m\] (0 without contact).
     pub max_depth_m: f64,
     /// Energy stored in the contact model \[J\]: normal and tangential springs (after the
     /// friction update) plus mount springs and mount kinetic energy.
     pub stored_energy_j: f64,
+    /// Elastic energy `Σ ½ w k δ²` of the contacts **created** in this evaluation \[J\]: a
+    /// penalty contact appears already compressed by the last step's motion, with no force
+    /// having acted during that step, so this energy enters without work. It is bounded by
+    /// `½ w k (v_n dt)²` per new contact; energy balances of the plant must book it (it shrinks
+    /// as dt²).
+    pub onset_energy_j: f64,
 }
 
 impl ContactOutput {
@@ -238,9 +246,29 @@ impl ContactOutput {
             overflow_count: 0,
             total_normal_force_n: 0.0,
             normal_stiffness_n_per_m: 0.0,
+            normal_damping_n_s_per_m: 0.0,
             max_depth_m: 0.0,
             stored_energy_j: 0.0,
+            onset_energy_j: 0.0,
         }
+    }
+
+    /// Largest explicit (semi-implicit Euler) step \[s\] for which the active contacts are
+    /// stable on a body of `effective_mass_kg` (the mass the contact sees along its normal):
+    /// `min(2/ω, 2m/c)` with `ω = √(Σk/m)`, `c = Σ w c`. Use a fraction of it (≤ 0.2/ω for
+    /// accuracy). `inf` without contact or for a non-positive mass.
+    pub fn max_stable_dt(&self, effective_mass_kg: f64) -> f64 {
+        if effective_mass_kg.is_nan() || effective_mass_kg <= 0.0 || self.contact_count == 0 {
+            return f64::INFINITY;
+        }
+        let w = (self.normal_stiffness_n_per_m / effective_mass_kg).sqrt();
+        let a = if w > 0.0 { 2.0 / w } else { f64::INFINITY };
+        let b = if self.normal_damping_n_s_per_m > 0.0 {
+            2.0 * effective_mass_kg / self.normal_damping_n_s_per_m
+        } else {
+            f64::INFINITY
+        };
+        a.min(b)
     }
 
     /// The contact wrench in the coordinates of `frame_world` (world ← frame, e.g. the payload
@@ -640,9 +668,13 @@ impl ContactModel {
                     out.sliding_count += sliding as usize;
                     out.total_normal_force_n += fn_;
                     out.normal_stiffness_n_per_m += kw;
+                    out.normal_damping_n_s_per_m += w * p.damping_n_s_per_m;
                     out.max_depth_m = out.max_depth_m.max(depth);
                     out.stored_energy_j +=
                         0.5 * kw * depth * depth + 0.5 * ktw * spring_offset * spring_offset;
+                    if previous.is_none() {
+                        out.onset_energy_j += 0.5 * kw * depth * depth;
+                    }
                     next.push(AnchorRecord {
                         key,
                         feature,

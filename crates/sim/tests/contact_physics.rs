@@ -72,6 +72,7 @@ fn energy_never_grows_with_friction_and_contact() {
     let dt = 1e-5;
     let e0 = body.mechanical_energy();
     let mut allowance = 0.0;
+    let mut onset_reported = 0.0;
     let mut prev: HashSet<(u32, u16)> = HashSet::new();
     let mut max_excess = f64::NEG_INFINITY;
     let mut slid = false;
@@ -87,6 +88,7 @@ fn energy_never_grows_with_friction_and_contact() {
             slid |= c.sliding;
         }
         touched |= out.contact_count > 0;
+        onset_reported += out.onset_energy_j;
         prev = now;
         // Energy after the step: the body's (already integrated) plus the springs' stored
         // energy computed at the start-of-step configuration the forces came from.
@@ -101,6 +103,8 @@ fn energy_never_grows_with_friction_and_contact() {
         touched && slid,
         "the scenario must exercise contact and sliding"
     );
+    // The model's own booking of the onset energy agrees with the independent one here.
+    assert!((onset_reported - allowance).abs() < 1e-12 * e0);
     assert!(
         allowance < 1e-4 * e0,
         "onset allowance {allowance} J must be negligible vs {e0} J"
@@ -307,4 +311,40 @@ fn tipping_mount_holds_below_threshold_and_yields_above() {
         "mount moved only {} m",
         yielded.displacement_m
     );
+}
+
+/// `ContactOutput::max_stable_dt` is the real limit: a 1 kg sphere resting on the plate (one
+/// contact, limit 2m/c = 4e-4 s here) settles at 0.8× the limit; at 1.2× the explicit damper
+/// overshoots every step and, since the normal force is clipped at 0, the body chatters on the
+/// plate for ever instead of settling.
+#[test]
+fn reported_stability_limit_separates_stable_from_unstable_steps() {
+    let r = 0.02;
+    let run = |factor: f64| {
+        let mut contact = ContactModel::new(plate(), sphere(r), ContactParams::default()).unwrap();
+        let m = 1.0;
+        let mut body = RigidBody::new(
+            m,
+            sphere_inertia(m, r),
+            Isometry3::translation(0.0, 0.0, r - 1e-5),
+        );
+        let probe = contact.evaluate(&body.state(), &body.com()).unwrap();
+        let limit = probe.max_stable_dt(m);
+        assert!((limit - 2.0 * m / 5e3).abs() < 1e-12, "{limit}");
+        let dt = factor * limit;
+        // Largest speed over the last 500 of 3000 steps.
+        let mut late_peak = 0.0f64;
+        for i in 0..3000 {
+            body.step_with_contact(&mut contact, &Vector3::zeros(), dt);
+            if i >= 2500 {
+                late_peak = late_peak.max(body.velocity.norm());
+            }
+        }
+        late_peak
+    };
+    let stable = run(0.8);
+    let unstable = run(1.2);
+    eprintln!("stability: 0.8x limit late speed {stable:.2e} m/s, 1.2x {unstable:.2e} m/s");
+    assert!(stable < 1e-9, "stable run still moving at {stable} m/s");
+    assert!(unstable > 1e-3, "unstable run settled ({unstable} m/s)");
 }
