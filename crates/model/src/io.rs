@@ -10,12 +10,16 @@
 //! together drive joints 1 and 2, eq. 2.5), actuator 2 the joint-3 linear actuator, and 3-5
 //! the direct-drive motors of joints 4-6. For the AdeptOne every actuator drives its joint.
 
-use nalgebra::{DVector, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Isometry3, Point3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 
 use crate::Model;
 
-/// A force and a torque, in the frame named where it is used.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+/// A force and a torque about a reference point, both in one frame (named where it is used).
+///
+/// Changing the reference point `from → to` keeps the force and adds the moment of the force:
+/// `τ_to = τ_from + (from − to) × f`; changing the frame only rotates both vectors.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct Wrench {
     /// Force, N.
     pub force: Vector3<f64>,
@@ -31,7 +35,38 @@ impl Wrench {
 
     /// `true` when every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.force.iter().chain(self.torque.iter()).all(|v| v.is_finite())
+        self.force
+            .iter()
+            .chain(self.torque.iter())
+            .all(|v| v.is_finite())
+    }
+
+    /// The same wrench about another reference point (both points in the wrench's frame).
+    pub fn shifted(&self, from: &Point3<f64>, to: &Point3<f64>) -> Self {
+        Self {
+            force: self.force,
+            torque: self.torque + (from - to).cross(&self.force),
+        }
+    }
+
+    /// Re-express a world-frame wrench taken about `reference_world` in the coordinates of
+    /// `frame_world` (world ← frame), about that frame's origin (e.g. at a force sensor).
+    pub fn in_frame(&self, reference_world: &Point3<f64>, frame_world: &Isometry3<f64>) -> Self {
+        let origin = Point3::from(frame_world.translation.vector);
+        let w = self.shifted(reference_world, &origin);
+        let r_inv = frame_world.rotation.inverse();
+        Self {
+            force: r_inv * w.force,
+            torque: r_inv * w.torque,
+        }
+    }
+
+    /// Sum of two wrenches about the same point in the same frame.
+    pub fn add(&self, other: &Self) -> Self {
+        Self {
+            force: self.force + other.force,
+            torque: self.torque + other.torque,
+        }
     }
 }
 
@@ -97,7 +132,10 @@ pub struct Commands {
 impl Commands {
     /// Zero commands for `model`.
     pub fn new(model: &Model) -> Self {
-        Self { motor_torque: DVector::zeros(model.dof()), brake: false }
+        Self {
+            motor_torque: DVector::zeros(model.dof()),
+            brake: false,
+        }
     }
 }
 
