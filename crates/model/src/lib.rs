@@ -42,9 +42,9 @@ pub mod robot;
 pub mod urdf;
 
 pub use crba::crba;
-pub use io::{Commands, Hardware, Measurements, Wrench};
 pub use data::Data;
 pub use dynamics::{cartesian_inertia, forward_dynamics, DynamicsError};
+pub use io::{Commands, Hardware, Measurements, Wrench};
 pub use jacobian::{jacobians, singularity_measure};
 pub use kinematics::forward_kinematics;
 pub use model::{dh_transform, AttachedFrame, DhRow, Inertia, Joint, JointKind, Model};
