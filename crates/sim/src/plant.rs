@@ -289,7 +289,10 @@ pub struct Plant {
     qdd: DVector<f64>,
     friction_force: DVector<f64>,
     kinetic: DVector<f64>,
+    /// Breakaway level for motion in the positive direction.
     breakaway: DVector<f64>,
+    /// Breakaway level for motion in the negative direction.
+    breakaway_neg: DVector<f64>,
     elem_vel: DVector<f64>,
     elem_acc_free: DVector<f64>,
     load_force: DVector<f64>,
@@ -379,6 +382,7 @@ impl Plant {
             friction_force: DVector::zeros(n),
             kinetic: DVector::zeros(n),
             breakaway: DVector::zeros(n),
+            breakaway_neg: DVector::zeros(n),
             elem_vel: DVector::zeros(n),
             elem_acc_free: DVector::zeros(n),
             load_force: DVector::zeros(n),
@@ -663,13 +667,17 @@ impl Plant {
             self.qd[i] += dt * self.qdd[i];
             self.q[i] += dt * self.qd[i];
         }
-        // friction work (dissipation is −f·v ≥ 0)
+        // Friction work. The discrete kinetic-energy change of the friction impulse is
+        // exactly f·dt·(v_start + v_end)/2 (ΔKE = Δv·(v_start + v_end)/2 per element), so the
+        // dissipation is accounted with the mean element velocity over the step (≥ 0: f
+        // opposes v_end, and v_start has the same sign unless other forces reverse the motion
+        // within the step).
         for k in 0..n {
             let mut v = 0.0;
             for c in 0..n {
                 v += self.g_rows[(k, c)] * self.qd[c];
             }
-            self.energy_dissipated_j -= self.friction_force[k] * v * dt;
+            self.energy_dissipated_j -= self.friction_force[k] * 0.5 * (self.elem_vel[k] + v) * dt;
             self.stuck[k] = v.abs() <= self.params.rest_velocity.max(1e-12);
         }
         self.time_s += dt;
@@ -712,17 +720,29 @@ impl Plant {
                 q2: self.q.get(1).copied().unwrap_or(0.0),
             };
             let law = &f.laws[k];
-            let (kin, stat) = if f.enabled {
-                let kin = law.magnitude(&input) * scale;
-                let stat = law.magnitude(&FrictionInput { velocity: 0.0, ..input }) * scale;
-                (kin, stat.max(kin))
+            // Breakaway levels per direction of the impending motion: asymmetric laws (Table 9,
+            // Table 8, per-sign fits) break away at their own branch's level (the law's value at
+            // ±0 velocity; a law's `magnitude` at exactly 0 is its positive branch). While
+            // moving, the sticking region also covers the kinetic level, so a sliding force
+            // never reverses the velocity.
+            let (kin, stat_pos, stat_neg) = if f.enabled {
+                let at = |velocity: f64| law.magnitude(&FrictionInput { velocity, ..input }) * scale;
+                let kin = at(v);
+                let (floor, pos) = if v == 0.0 { (0.0, kin) } else { (kin, at(f64::MIN_POSITIVE)) };
+                let asymmetric = matches!(
+                    law,
+                    FrictionLaw::MotorTorquePerSign(_) | FrictionLaw::AdeptJoint1(_) | FrictionLaw::AsymmetricCoulombViscous(_)
+                );
+                let neg = if asymmetric { at(-f64::MIN_POSITIVE) } else { pos };
+                (kin, pos.max(floor), neg.max(floor))
             } else {
-                (0.0, 0.0)
+                (0.0, 0.0, 0.0)
             };
             // Brakes: a very large breakaway level holds every element.
             let big = if brake { 1e12 } else { 0.0 };
             self.kinetic[k] = kin + big;
-            self.breakaway[k] = stat + big;
+            self.breakaway[k] = stat_pos + big;
+            self.breakaway_neg[k] = stat_neg + big;
         }
         let _ = shaft;
         // A = M⁻¹ Gᵀ, W = G A.
@@ -752,7 +772,7 @@ impl Plant {
             let mut change = 0.0f64;
             for k in 0..n {
                 let wkk = self.delassus[(k, k)];
-                if wkk.is_nan() || wkk <= 0.0 || self.breakaway[k] <= 0.0 {
+                if wkk.is_nan() || wkk <= 0.0 || self.breakaway[k].max(self.breakaway_neg[k]) <= 0.0 {
                     self.sticking[k] = false;
                     self.friction_force[k] = 0.0;
                     continue;
@@ -765,16 +785,20 @@ impl Plant {
                 }
                 let v_star = self.elem_vel[k] + dt * (self.elem_acc_free[k] + others);
                 let f_stick = -v_star / (dt * wkk);
-                self.sticking[k] = f_stick.abs() <= self.breakaway[k];
+                let limit = if v_star < 0.0 { self.breakaway_neg[k] } else { self.breakaway[k] };
+                self.sticking[k] = f_stick.abs() <= limit;
                 let new = if self.sticking[k] {
                     f_stick
                 } else {
-                    -self.kinetic[k].max(0.0) * v_star.signum()
+                    // From rest an element starts sliding at its static level in the direction
+                    // it moves (the law at ±0 velocity); otherwise at the kinetic level.
+                    let kin = if self.elem_vel[k] == 0.0 { limit } else { self.kinetic[k] };
+                    -kin.max(0.0) * v_star.signum()
                 };
                 change = change.max((new - self.friction_force[k]).abs());
                 self.friction_force[k] = new;
             }
-            if change <= 1e-12 * (1.0 + self.breakaway.amax()) {
+            if change <= 1e-12 * (1.0 + self.breakaway.amax().max(self.breakaway_neg.amax())) {
                 break;
             }
         }
@@ -799,6 +823,21 @@ impl Plant {
     /// and `col` scratch (free by now).
     fn polish_sticking(&mut self, dt: f64) {
         let n = self.model.dof();
+        // Nothing to do when the sweeps already hold every sticking element (at rest the
+        // warm start is the solution): end-of-step residual velocity ≤ 1e-12.
+        let mut residual = 0.0f64;
+        for r in 0..n {
+            if self.sticking[r] {
+                let mut s = self.elem_vel[r] + dt * self.elem_acc_free[r];
+                for j in 0..n {
+                    s += dt * self.delassus[(r, j)] * self.friction_force[j];
+                }
+                residual = residual.max(s.abs());
+            }
+        }
+        if residual <= 1e-12 || residual.is_nan() {
+            return;
+        }
         let mut any = false;
         for r in 0..n {
             let sr = self.sticking[r];
@@ -828,7 +867,10 @@ impl Plant {
             return;
         }
         cholesky_solve_in_place(&self.chol, &mut self.col);
-        let within = (0..n).all(|k| !self.sticking[k] || (self.col[k].is_finite() && self.col[k].abs() <= self.breakaway[k]));
+        // A positive holding force resists a motion in the negative direction.
+        let limit = |k: usize, f: f64| if f > 0.0 { self.breakaway_neg[k] } else { self.breakaway[k] };
+        let within = (0..n)
+            .all(|k| !self.sticking[k] || (self.col[k].is_finite() && self.col[k].abs() <= limit(k, self.col[k])));
         if within {
             for k in 0..n {
                 if self.sticking[k] {
