@@ -2,5 +2,7 @@
 
 use crate::registry::ExperimentEntry;
 
+pub mod plant;
+
 /// All registered experiments in thesis order.
-pub static ALL: &[ExperimentEntry] = &[];
+pub static ALL: &[ExperimentEntry] = &[plant::BREAKAWAY_ENTRY, plant::PRESS_ENTRY];
