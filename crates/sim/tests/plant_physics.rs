@@ -537,7 +537,10 @@ impl Press {
         let e = self.data.endpoint;
         let r = e.rotation * self.contact_in_endpoint;
         let rotation = e.rotation * self.payload_rotation_in_endpoint;
-        let error = (self.rotation_des * rotation.transpose()).scaled_axis();
+        // Through a quaternion: the matrix form goes through acos (NaN for tiny angles).
+        let error =
+            UnitQuaternion::from_rotation_matrix(&(self.rotation_des * rotation.transpose()))
+                .scaled_axis();
         let mut omega = Vector3::zeros();
         for c in 0..6 {
             for k in 0..3 {
