@@ -8,6 +8,7 @@
 mod model_cmd;
 mod report;
 mod run_cmd;
+mod tune_cmd;
 
 use std::process::ExitCode;
 
@@ -39,6 +40,9 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Run every experiment and write an HTML report beside the thesis's values.
     Report(report::ReportArgs),
+    /// Tuning analyses of thesis Appendix A/B: joint gains, stable admittance, environment
+    /// identification from a force step log.
+    Tune(tune_cmd::TuneArgs),
 }
 
 fn main() -> ExitCode {
@@ -60,6 +64,7 @@ fn main() -> ExitCode {
         },
         Command::Run(args) => run_cmd::run(&args),
         Command::Report(args) => report::run(&args),
+        Command::Tune(args) => tune_cmd::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -15,11 +15,13 @@
 //! 2. **Natural frequency** (Figure 80): the residual `y = F − F_ss` (`F_ss` the mean over
 //!    the last `settle_fraction` of the log) is cut into half-cycles at its zero crossings
 //!    after the step (with hysteresis against noise); each half-cycle's extremum is located
-//!    by a parabola through the three samples around it. The extrema of a damped sinusoid are
+//!    by a least-squares parabola over the middle ±20 % of the half-cycle around its largest
+//!    sample (averaging noise; three samples when the half-cycle is shorter than ~10
+//!    samples). The extrema of a damped sinusoid are
 //!    exactly half a damped period apart: a line through (index, time) gives `T_d/2`, so
 //!    `ω_d = π/slope`.
 //! 3. **Damping** (Figure 81): the slope of `ln|y_k|` against `t_k` is `−σ` (the decay
-//!    rate); `ω_n = √(ω_d² + σ²)`, `ζ = σ/ω_n`, log decrement `δ = σ T_d`.
+//!    rate), fitted with weights `|y_k|²` (the variance of `ln|y_k|` is ≈ (noise/|y_k|)²); `ω_n = √(ω_d² + σ²)`, `ζ = σ/ω_n`, log decrement `δ = σ T_d`.
 //! 4. **Mass** (B.1): `ω_n = √(k/(M_R + M_S + M_P))`, so `M_R = k/ω_n² − M_S − M_P`; the
 //!    environment damping is `B_P/E = 2 σ (M_R + M_S + M_P)`.
 //!
@@ -409,6 +411,39 @@ fn parabola_vertex(t: [f64; 3], y: [f64; 3]) -> (f64, f64) {
     (tv, yv)
 }
 
+/// Extremum of the least-squares parabola through the samples `lo..=hi` around `k`: (t, y).
+/// `None` when the fit is degenerate or its vertex is not an extremum inside the window
+/// of the same sign as `y[k]`.
+fn window_vertex(t: &[f64], y: &[f64], k: usize, lo: usize, hi: usize) -> Option<(f64, f64)> {
+    let half = (t[hi] - t[k]).max(t[k] - t[lo]);
+    if hi < lo + 2 || half <= 0.0 {
+        return None;
+    }
+    // y ≈ a + b u + c u², u = (t − t_k)/half ∈ [−1, 1]
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut aty = nalgebra::Vector3::<f64>::zeros();
+    for i in lo..=hi {
+        let u = (t[i] - t[k]) / half;
+        let row = nalgebra::Vector3::new(1.0, u, u * u);
+        ata += row * row.transpose();
+        aty += row * y[i];
+    }
+    let sol = ata.lu().solve(&aty)?;
+    let (a, b, c) = (sol[0], sol[1], sol[2]);
+    // an extremum of the sign of y[k]: a maximum (c < 0) above zero, a minimum below
+    let curvature = c * y[k].signum();
+    if curvature.is_nan() || curvature >= 0.0 {
+        return None;
+    }
+    let uv = -b / (2.0 * c);
+    let (ulo, uhi) = ((t[lo] - t[k]) / half, (t[hi] - t[k]) / half);
+    if uv.is_nan() || uv < ulo || uv > uhi {
+        return None;
+    }
+    let yv = a + b * uv + c * uv * uv;
+    yv.is_finite().then_some((t[k] + uv * half, yv))
+}
+
 /// Half-cycle extrema of `y` after index `start` (see the module doc).
 fn half_cycle_extrema(t: &[f64], y: &[f64], start: usize, hysteresis: f64) -> Vec<(f64, f64)> {
     let n = y.len();
@@ -418,25 +453,29 @@ fn half_cycle_extrema(t: &[f64], y: &[f64], start: usize, hysteresis: f64) -> Ve
     else {
         return Vec::new();
     };
-    let mut out = Vec::new();
+    // (extremum index, first and last index of its half-cycle)
+    let mut out: Vec<(usize, usize, usize)> = Vec::new();
     let mut sign = 0.0f64;
     let mut best: Option<usize> = None;
+    let mut began = s0;
     for i in s0..n {
         let v = y[i];
         if sign == 0.0 {
             if v.abs() > hysteresis {
                 sign = v.signum();
                 best = Some(i);
+                began = i;
             }
             continue;
         }
         if v * sign < -hysteresis {
             // half-cycle ended: record its extremum
             if let Some(k) = best {
-                out.push(k);
+                out.push((k, began, i - 1));
             }
             sign = -sign;
             best = Some(i);
+            began = i;
         } else if let Some(k) = best {
             if v * sign > y[k] * sign {
                 best = Some(i);
@@ -445,9 +484,19 @@ fn half_cycle_extrema(t: &[f64], y: &[f64], start: usize, hysteresis: f64) -> Ve
     }
     // the last, unfinished half-cycle is not used
     out.into_iter()
-        .filter(|&k| k > 0 && k + 1 < n)
-        .map(|k| {
-            let (tv, yv) = parabola_vertex([t[k - 1], t[k], t[k + 1]], [y[k - 1], y[k], y[k + 1]]);
+        .filter(|&(k, _, _)| k > 0 && k + 1 < n)
+        .map(|(k, began, ended)| {
+            // a parabola fitted over the middle ±20 % of the half-cycle averages sensor
+            // noise (the three samples around the largest one would be biased upwards by
+            // it); three samples when the half-cycle is too short
+            let w = ((ended - began) as f64 * 0.2).round() as usize;
+            let (lo, hi) = (k.saturating_sub(w), (k + w).min(n - 1));
+            let (tv, yv) = (w >= 2)
+                .then(|| window_vertex(t, y, k, lo, hi))
+                .flatten()
+                .unwrap_or_else(|| {
+                    parabola_vertex([t[k - 1], t[k], t[k + 1]], [y[k - 1], y[k], y[k + 1]])
+                });
             (tv, yv.abs())
         })
         .collect()
@@ -460,6 +509,22 @@ fn line_fit(x: &[f64], y: &[f64]) -> (f64, f64) {
     let ym = y.iter().sum::<f64>() / n;
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - xm) * (b - ym)).sum();
     let sxx: f64 = x.iter().map(|a| (a - xm).powi(2)).sum();
+    let slope = sxy / sxx;
+    (slope, ym - slope * xm)
+}
+
+/// Weighted least squares slope and intercept of `y` on `x` (weights > 0).
+fn weighted_line_fit(x: &[f64], y: &[f64], w: &[f64]) -> (f64, f64) {
+    let sw: f64 = w.iter().sum();
+    let xm = x.iter().zip(w).map(|(a, w)| a * w).sum::<f64>() / sw;
+    let ym = y.iter().zip(w).map(|(a, w)| a * w).sum::<f64>() / sw;
+    let sxy: f64 = x
+        .iter()
+        .zip(y)
+        .zip(w)
+        .map(|((a, b), w)| w * (a - xm) * (b - ym))
+        .sum();
+    let sxx: f64 = x.iter().zip(w).map(|(a, w)| w * (a - xm).powi(2)).sum();
     let slope = sxy / sxx;
     (slope, ym - slope * xm)
 }
@@ -515,7 +580,10 @@ pub fn identify_environment(
     let times: Vec<f64> = peaks.iter().map(|p| p.0).collect();
     let logs: Vec<f64> = peaks.iter().map(|p| p.1.ln()).collect();
     let (half_period, _) = line_fit(&idx, &times);
-    let (slope, _) = line_fit(&times, &logs);
+    // ln A has variance ≈ (noise/A)²: weight each peak by A² so that the small late peaks,
+    // whose amplitude the noise biases upwards, do not flatten the envelope
+    let weights: Vec<f64> = peaks.iter().map(|p| p.1 * p.1).collect();
+    let (slope, _) = weighted_line_fit(&times, &logs, &weights);
     let sigma = -slope;
     if half_period <= 0.0 || !sigma.is_finite() || sigma <= 0.0 {
         return Err(TuneError::BadLog(format!(
@@ -827,10 +895,28 @@ mod tests {
             log.position[i] += 2e-5 * uniform();
         }
         let r = identify_environment(&log.as_log(), &EnvironmentIdParams::default()).unwrap();
-        // noise adds to every peak amplitude, which biases the decay envelope: 3 % on c
+        // noise adds to every peak amplitude, which biases the decay envelope upwards at the
+        // small late peaks; windowed peak fits and the A²-weighted envelope keep it small
         assert!((r.stiffness / k - 1.0).abs() < 0.02, "{}", r.stiffness / k);
         assert!((r.natural_frequency_rad_s / (k / m).sqrt() - 1.0).abs() < 0.01);
-        assert!((r.environment_damping / c - 1.0).abs() < 0.03);
+        assert!(
+            (r.environment_damping / c - 1.0).abs() < 0.01,
+            "{}",
+            r.environment_damping / c
+        );
+        // ten times the noise (1 N rms on a 50 N step)
+        let mut log = synth(m, k, c, 10.0, 60.0, 0.05, 5e-4, 1.0, 0.3, 1.0);
+        for i in 0..log.time.len() {
+            log.force[i] += 2.0 * 1.7320508 * uniform();
+        }
+        let r = identify_environment(&log.as_log(), &EnvironmentIdParams::default()).unwrap();
+        // (the three-sample peaks and an unweighted envelope gave −11 % here)
+        assert!(
+            (r.environment_damping / c - 1.0).abs() < 0.03,
+            "{}",
+            r.environment_damping / c
+        );
+        assert!((r.natural_frequency_rad_s / (k / m).sqrt() - 1.0).abs() < 0.01);
     }
 
     #[test]

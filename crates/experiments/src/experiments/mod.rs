@@ -2,7 +2,12 @@
 
 use crate::registry::ExperimentEntry;
 
+pub mod environment_step;
 pub mod plant;
 
 /// All registered experiments in thesis order.
-pub static ALL: &[ExperimentEntry] = &[plant::BREAKAWAY_ENTRY, plant::PRESS_ENTRY];
+pub static ALL: &[ExperimentEntry] = &[
+    plant::BREAKAWAY_ENTRY,
+    plant::PRESS_ENTRY,
+    environment_step::ENTRY,
+];
