@@ -31,6 +31,12 @@ pub enum Signal {
     Accelerometer,
     /// Joystick command.
     Joystick,
+    /// The measurement as a whole (its timestamp and sequence counter).
+    Measurement,
+    /// The sample period passed to the controller.
+    Period,
+    /// The motor-torque command of actuator `i` (0-based), as computed.
+    MotorCommand(u8),
 }
 
 /// A measurement fault.
@@ -81,6 +87,21 @@ pub enum Fault {
     OutOfOrder {
         /// The measurement.
         signal: Signal,
+    },
+    /// A measurement or command buffer does not have the length the model needs.
+    WrongLength {
+        /// The buffer.
+        signal: Signal,
+        /// Its length.
+        got: u32,
+        /// The length required.
+        expected: u32,
+    },
+    /// The base actuators are too close to their singular configuration to produce the
+    /// joint 1-2 torques (σ_min of ∂l/∂q below the configured lever arm).
+    ActuatorsNearSingular {
+        /// σ_min(∂l/∂q), m/rad.
+        lever_arm_m: f64,
     },
 }
 

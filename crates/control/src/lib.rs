@@ -1,8 +1,18 @@
 //! # heavylift-control
 //!
-//! The real-time controller of heavylift. This first phase holds the building blocks that do
-//! not need the multibody model; the full `Controller` (lifecycle configure / activate /
-//! update / deactivate, resolved rate, gravity compensation by RNEA) is assembled from them.
+//! The real-time controller of heavylift: [`Controller`] (lifecycle configure / activate /
+//! update / deactivate; position mode with resolved rate, joint PID, gravity and base-motion
+//! compensation by RNEA, load-cell force loops and Friedland-Park observers; insertion mode
+//! with the two-sensor admittance law and feed-forward friction; faults and safe
+//! behaviour), configured by [`ControllerConfig`], fed by [`OperatorInput`] and
+//! `heavylift_model::io::Measurements`, writing `heavylift_model::io::Commands` and a
+//! [`Status`]. It is assembled from the blocks below, each usable alone.
+//!
+//! | assembly | file | thesis |
+//! |---|---|---|
+//! | [`Controller`] | `controller.rs` | Figures 9, 10, 13, 14; 2.2-2.3 |
+//! | [`ControllerConfig`] and its parts | `config.rs` | Tables 7, 11-14, 17; Appendix A |
+//! | [`OperatorInput`], [`Status`], [`Telemetry`] | `mode.rs` | 2.1.4 |
 //!
 //! | block | file | thesis |
 //! |---|---|---|
@@ -50,15 +60,29 @@
 
 pub mod admittance;
 pub mod base_actuators;
+pub mod config;
 pub mod contact_estimate;
+pub mod controller;
 pub mod deadband;
 pub mod faults;
 pub mod friction_observer;
+mod linsolve;
+pub mod mode;
 pub mod pid;
 pub mod recorder;
 pub mod torque_loop;
 mod util;
 pub mod watchdog;
+
+pub use config::{
+    ActuationConfig, CompensationConfig, ControllerConfig, FaultConfig, GravityMode, JointBand,
+    JointConfig, ModeSwitchParams,
+};
+pub use controller::{ActivateError, ConfigError, Controller};
+pub use mode::{
+    Compensations, Joystick, Lifecycle, Mode, OperatorInput, Refusal, SafeAction, Status,
+    Telemetry, MAX_JOINTS,
+};
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};

@@ -113,6 +113,31 @@ impl PidParams {
         table11(1470.0, 43.0, 171.0, 430.0, 100.0),
     ];
 
+    /// Joints 1-6 with the **heavy payload** (1360.78 kg, `heavy-lift-heavy`). The thesis
+    /// says these gains were computed (2.2.1, Appendix A) but prints only Table 11, so they
+    /// are derived here by the Appendix A method:
+    ///
+    /// 1. effective inertia `I` of each joint at its worst configuration: the largest
+    ///    diagonal entry `M_ii` of the CRBA mass matrix ([`heavylift_model::crba()`]) over the
+    ///    joint limits (a 5⁶ grid then coordinate ascent, `heavylift_tune::joints::
+    ///    worst_case_inertias`): 8191, 9190, 2023 (kg, prismatic), 1944, 1106, 208 kg·m²;
+    /// 2. (A.1) tuned to dominant damping ζ = 0.707 and a 0.9 Hz bandwidth (a decade below
+    ///    the 9 Hz upper end of the 5-9 Hz resonance range — the bandwidth Table 11 has;
+    ///    with a 5 Hz resonance for the heavy payload it would be 0.5 Hz), with
+    ///    `K_D = K_ND/2` and `K_I = K_D/4` (`heavylift_tune::joints::tune_joint`);
+    /// 3. rounded to four significant digits, as Table 11 is.
+    ///
+    /// `tests/heavy_gains.rs` recomputes them with `heavylift-tune`. The integral limits
+    /// are Table 12's (the thesis gives one table).
+    pub const HEAVY_PAYLOAD: [PidParams; 6] = [
+        table11(161_900.0, 6436.0, 25_740.0, 51_490.0, 3000.0),
+        table11(181_600.0, 7220.0, 28_880.0, 57_760.0, 3000.0),
+        table11(39_980.0, 1590.0, 6359.0, 12_720.0, 1000.0),
+        table11(38_410.0, 1527.0, 6108.0, 12_220.0, 500.0),
+        table11(21_850.0, 868.9, 3476.0, 6951.0, 500.0),
+        table11(4104.0, 163.2, 652.7, 1305.0, 100.0),
+    ];
+
     /// Table 17 (AdeptOne, payload 2, 1 Hz, ζ = 0.707): a PD with plant damping and no
     /// integral (4.2.2). The table's "D gain" is the damping on the measured velocity
     /// (`K_ND`): with it alone ζ = 0.64-0.80 at the table's inertias, as tuned; `K_D = 0`.

@@ -33,6 +33,20 @@ pub struct FrictionSample {
     pub q_aux: f64,
 }
 
+/// The fitter's view of a recorded sample (`heavylift_identify::Sample`): `estimate` is the
+/// friction magnitude â (τ_fc = â·sgn q̇), `q2` the auxiliary joint-2 angle.
+impl From<FrictionSample> for heavylift_identify::Sample {
+    fn from(s: FrictionSample) -> Self {
+        heavylift_identify::Sample {
+            t: s.t_s,
+            estimate: s.estimate_nm,
+            qd: s.qd,
+            tau_motor: s.tau_motor_nm,
+            q2: s.q_aux,
+        }
+    }
+}
+
 impl FrictionSample {
     fn is_finite(&self) -> bool {
         [
@@ -249,6 +263,15 @@ mod tests {
             tau_motor_nm: 4.0,
             q_aux: 0.5,
         }
+    }
+
+    #[test]
+    fn converts_to_the_fitters_sample() {
+        let f: heavylift_identify::Sample = s(2.0).into();
+        assert_eq!(
+            (f.t, f.estimate, f.qd, f.tau_motor, f.q2),
+            (2.0, 3.0, 1.0, 4.0, 0.5)
+        );
     }
 
     #[test]

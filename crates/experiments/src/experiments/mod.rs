@@ -4,10 +4,12 @@ use crate::registry::ExperimentEntry;
 
 pub mod environment_step;
 pub mod plant;
+pub mod representative_task;
 
 /// All registered experiments in thesis order.
 pub static ALL: &[ExperimentEntry] = &[
     plant::BREAKAWAY_ENTRY,
     plant::PRESS_ENTRY,
+    representative_task::ENTRY,
     environment_step::ENTRY,
 ];
