@@ -75,3 +75,31 @@ fn gravity_torques_match_appendix_d_z_direction() {
         }
     }
 }
+
+/// Appendix D's X and Y directions for the prismatic joint 3 (the terms whose OCR survived
+/// intact): `F3x = −cos q1 sin q2 ΣM g_x`, `F3y = −sin q1 sin q2 ΣM g_y`. They pin down the
+/// orientation of the base frame about Z, which the Z-direction formulas cannot see.
+#[test]
+fn joint3_gravity_force_matches_appendix_d_x_and_y_directions() {
+    let model = builtin("heavy-lift-light").unwrap();
+    let mut data = Data::new(&model);
+    let m_distal: f64 =
+        model.joints[2..].iter().map(|j| j.link.mass).sum::<f64>() + model.payload.mass;
+    let mut rng = Rng(29);
+    for _ in 0..50 {
+        let q = rng.config(&model);
+        let (s1, c1) = q[0].sin_cos();
+        let s2 = q[1].sin();
+        for (g, expect) in [
+            (Vector3::new(3.0, 0.0, 0.0), -c1 * s2 * m_distal * 3.0),
+            (Vector3::new(0.0, -2.0, 0.0), -s1 * s2 * m_distal * -2.0),
+        ] {
+            gravity_torques(&model, &mut data, &q, &g).unwrap();
+            assert!(
+                (data.gravity_torque[2] - expect).abs() < 1e-9 * expect.abs().max(1.0),
+                "{} vs {expect}",
+                data.gravity_torque[2]
+            );
+        }
+    }
+}
