@@ -452,7 +452,10 @@ impl Plant {
     }
 
     /// Set the applied actuator torques directly (skipping the lag), e.g. to start a run
-    /// in equilibrium with [`Plant::hold_torques`]. Not real-time.
+    /// in equilibrium with [`Plant::hold_torques`]. The load cells of the linear actuators
+    /// (0-2) read the transmitted force at once (`s·τ_m` before the first step, when the
+    /// friction is still zero), so a controller's first torque-loop sample sees the preset
+    /// load. Not real-time.
     pub fn preset_motor_torques(&mut self, motor: &[f64]) {
         for (k, v) in motor.iter().enumerate().take(self.motor_torque.len()) {
             if v.is_finite() {
@@ -460,6 +463,7 @@ impl Plant {
                 self.motor_command[k] = *v;
             }
         }
+        self.update_load_forces();
     }
 
     /// The user's wrench on the handle, handle frame (read by the handle sensor).

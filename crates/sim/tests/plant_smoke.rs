@@ -45,3 +45,35 @@ fn friction_holds_an_unpowered_arm_joint_and_released_it_falls() {
     plant.advance(0.5).unwrap();
     assert!((plant.q()[5] - q0[5]).abs() > 1e-3, "joint 6 should move");
 }
+
+#[test]
+fn preset_torques_reach_the_load_cells_before_the_first_step() {
+    let model = builtin("heavy-lift-light").unwrap();
+    let params = PlantParams::for_model(&model);
+    let s = params.actuation.shaft_rad_per_m();
+    let mut plant = Plant::new(model.clone(), params, None, nalgebra::Isometry3::identity()).unwrap();
+    let q0 = [0.0, -1.2, 1.1, 0.8, 0.5, 0.3];
+    plant.set_state(&q0, &[0.0; 6]).unwrap();
+    let hold = plant.hold_torques();
+    plant.preset_motor_torques(hold.as_slice());
+    let mut m = Measurements::new(&model, 3);
+    plant.read(&mut m);
+    // Before any step the load cells read the transmitted s·τ_m (friction still zero) ...
+    for k in 0..3 {
+        let want = s * hold[k];
+        assert!(want.abs() > 100.0, "actuator {k} carries load: {want}");
+        assert!((m.load_cell_force[k] - want).abs() <= 1e-9 * want.abs(), "{k}: {} vs {want}", m.load_cell_force[k]);
+    }
+    // ... which is what a step at rest with the same torques transmits (the hold balances
+    // gravity, so the sticking friction carries next to nothing).
+    let mut cmd = Commands::new(&model);
+    cmd.motor_torque.copy_from(&hold);
+    plant.write(&cmd);
+    plant.step().unwrap();
+    let mut m2 = Measurements::new(&model, 3);
+    plant.read(&mut m2);
+    for k in 0..3 {
+        let d = (m2.load_cell_force[k] - m.load_cell_force[k]).abs();
+        assert!(d <= 1e-3 * m.load_cell_force[k].abs(), "{k}: {} after a step vs {}", m2.load_cell_force[k], m.load_cell_force[k]);
+    }
+}
