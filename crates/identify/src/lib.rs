@@ -14,7 +14,10 @@
 //! 4. [`evaluate`]: the fitted-vs-true error at the fitted points (Table 3) and over the
 //!    expected velocity × torque range (Table 4, Figures 22-24), optionally with the
 //!    compensation gain (0.94) applied;
-//! 5. [`feedforward`]: `τ_ff = gain·|F̂(q̇, τ_m, …)|·sgn(q̇)`, allocation-free, for the
+//! 5. [`refit`](mod@refit): window → crop → fit of the previous law's form, the one call a
+//!    controller makes to follow drifting friction (2.3.2), keeping the previous law on a
+//!    refusal;
+//! 6. [`feedforward`]: `τ_ff = gain·|F̂(q̇, τ_m, …)|·sgn(q̇)`, allocation-free, for the
 //!    controller's insertion mode.
 //!
 //! The friction laws themselves live in [`heavylift_model::friction`].
@@ -24,6 +27,7 @@ pub mod error;
 pub mod evaluate;
 pub mod feedforward;
 pub mod fit;
+pub mod refit;
 pub mod sample;
 
 pub use crop::{crop, crop_samples, last_window, CropConfig, CropReport};
@@ -35,4 +39,5 @@ pub use fit::{
     fit_motor_torque_per_sign, AdeptJoint1FitConfig, FitConfig, FitOutcome, FitReport, FitStats,
     MotorTorqueFitConfig, PerSign, SignSelection, Weighting,
 };
+pub use refit::{refit, Refit, RefitConfig};
 pub use sample::Sample;
