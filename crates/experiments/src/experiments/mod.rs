@@ -3,6 +3,7 @@
 use crate::registry::ExperimentEntry;
 
 pub mod environment_step;
+pub mod friction_extraction;
 pub mod plant;
 pub mod representative_task;
 
@@ -11,5 +12,6 @@ pub static ALL: &[ExperimentEntry] = &[
     plant::BREAKAWAY_ENTRY,
     plant::PRESS_ENTRY,
     representative_task::ENTRY,
+    friction_extraction::ENTRY,
     environment_step::ENTRY,
 ];

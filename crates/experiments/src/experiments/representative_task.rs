@@ -340,6 +340,7 @@ struct Recording {
     min_measure: f64,
 }
 
+#[allow(clippy::too_many_arguments)]
 fn simulate(
     p: &Params,
     model: &Model,
@@ -348,7 +349,8 @@ fn simulate(
     run: RunCfg,
     (sub, rec): (usize, usize),
     progress: (f64, f64),
-) -> Result<Recording, RunError> {
+    plant_hook: &dyn Fn(&mut PlantParams),
+) -> Result<(Recording, Controller), RunError> {
     let n = model.dof();
     let failed = |what: &str, e: &dyn std::fmt::Display| RunError::Failed(format!("{what}: {e}"));
     let mut params = PlantParams::for_model(model);
@@ -357,6 +359,7 @@ fn simulate(
     params.friction.scale = p.plant.friction_scale.clone();
     params.actuator_lag_s = p.plant.actuator_lag_s.clone();
     params.sensors.seed = p.seed;
+    plant_hook(&mut params);
     params
         .validate(model)
         .map_err(|e| RunError::Config(invalid("plant", e)))?;
@@ -438,7 +441,48 @@ fn simulate(
             crate::progress::report(progress.0 + progress.1 * k as f64 / steps as f64);
         }
     }
-    Ok(out)
+    Ok((out, controller))
+}
+
+/// The controller's model: the robot's with the configured payload errors.
+fn controller_model(p: &Params, model: &Model) -> Result<Model, ConfigError> {
+    let mut payload: Inertia = model.payload;
+    payload.mass += p.controller.payload_mass_error_kg;
+    payload.com += Vector3::from(p.controller.payload_com_error_m);
+    if payload.mass < 0.0 {
+        return Err(invalid(
+            "controller.payload_mass_error_kg",
+            "gives a negative mass",
+        ));
+    }
+    Ok(model.with_payload(payload))
+}
+
+/// One run of the task with the switches `run` (e.g. `p.runs.compensated`), for experiments
+/// built on it (`friction-extraction`, 3.2.2): `plant_hook` changes the plant parameters
+/// after the run's own settings (e.g. a friction drift); `progress` is the (start, share) of
+/// the progress bar. Returns the controller at the end of the run (its recorders hold the
+/// observer data of the run).
+pub fn simulate_run(
+    p: &Params,
+    run: RunCfg,
+    plant_hook: &dyn Fn(&mut PlantParams),
+    progress: (f64, f64),
+) -> Result<Controller, RunError> {
+    let model = heavylift_model::load(&p.robot).map_err(|e| invalid("robot", e))?;
+    let (sub, rec, segments) = p.validate(&model)?;
+    let ctrl_model = controller_model(p, &model)?;
+    let (_, controller) = simulate(
+        p,
+        &model,
+        &ctrl_model,
+        &segments,
+        run,
+        (sub, rec),
+        progress,
+        plant_hook,
+    )?;
+    Ok(controller)
 }
 
 /// Runs the experiment.
@@ -446,13 +490,7 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     let p: Params = cfg.typed()?;
     let model = heavylift_model::load(&p.robot).map_err(|e| invalid("robot", e))?;
     let (sub, rec, segments) = p.validate(&model)?;
-    let mut payload: Inertia = model.payload;
-    payload.mass += p.controller.payload_mass_error_kg;
-    payload.com += Vector3::from(p.controller.payload_com_error_m);
-    if payload.mass < 0.0 {
-        return Err(invalid("controller.payload_mass_error_kg", "gives a negative mass").into());
-    }
-    let ctrl_model = model.with_payload(payload);
+    let ctrl_model = controller_model(&p, &model)?;
     let cfgs = [
         p.runs.frictionless,
         p.runs.uncompensated,
@@ -460,15 +498,19 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     ];
     let mut recs = Vec::with_capacity(3);
     for (i, run) in cfgs.iter().enumerate() {
-        recs.push(simulate(
-            &p,
-            &model,
-            &ctrl_model,
-            &segments,
-            *run,
-            (sub, rec),
-            (i as f64 / 3.0, 1.0 / 3.0),
-        )?);
+        recs.push(
+            simulate(
+                &p,
+                &model,
+                &ctrl_model,
+                &segments,
+                *run,
+                (sub, rec),
+                (i as f64 / 3.0, 1.0 / 3.0),
+                &|_| {},
+            )?
+            .0,
+        );
     }
     crate::progress::report(1.0);
 
