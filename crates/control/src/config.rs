@@ -395,6 +395,26 @@ fn heavy_lift(pids: [PidParams; 6]) -> ControllerConfig {
 }
 
 impl ControllerConfig {
+    /// Makes every joint's observer start from `saved[j]` (`[â⁺, â⁻]`, N·m, e.g.
+    /// [`crate::Controller::observer_state`] of the previous session) at configure and at
+    /// every activation, instead of the thesis's zero. Joints without an observer, or beyond
+    /// `saved`, are left alone; a negative or non-finite value starts from 0, and a value
+    /// beyond the observer's `estimate_limit_nm` from that limit.
+    pub fn set_observer_initial_estimates(&mut self, saved: &[[f64; 2]]) {
+        for (joint, s) in self.joints.iter_mut().zip(saved) {
+            if let Some(o) = &mut joint.observer {
+                let limit = o.estimate_limit_nm.unwrap_or(f64::INFINITY);
+                o.initial_estimate_nm = s.map(|a| {
+                    if a.is_finite() {
+                        a.clamp(0.0, limit)
+                    } else {
+                        0.0
+                    }
+                });
+            }
+        }
+    }
+
     /// The full-scale manipulator with the light payload: Tables 11 and 12 (PID), 13 (force
     /// loops), 14 (observers, standard law), the Table 24 laws at gain 0.94 as the
     /// insertion feed-forward until a fit replaces them (3.2.2), and the 3.3 admittance.

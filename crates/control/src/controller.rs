@@ -9,8 +9,8 @@
 //!   [`Model`] (which may differ from the plant's: payload errors) and allocates every
 //!   buffer (two [`Data`] workspaces, recorders).
 //! * [`Controller::activate`] takes the measured state as the reference: `q_des := q`,
-//!   integrators and observers reset, force-loop integrators set so that the first command
-//!   is the gravity hold (bumpless).
+//!   integrators reset, observers reset to their initial estimates (zero by default),
+//!   force-loop integrators set so that the first command is the gravity hold (bumpless).
 //! * [`Controller::update`] runs one sample: no allocation, no panic, no I/O, time passed
 //!   in. [`Controller::deactivate`] stops; an inactive controller commands the brakes.
 //!
@@ -405,6 +405,19 @@ impl Controller {
         self.telemetry.observer_estimate
     }
 
+    /// The estimates `[â⁺, â⁻]` of every joint's observer, N·m (`[0, 0]` where there is
+    /// none): what a controller saves at shutdown to start from at the next activation
+    /// ([`ControllerConfig::set_observer_initial_estimates`]).
+    pub fn observer_state(&self) -> [[f64; 2]; MAX_JOINTS] {
+        let mut out = [[0.0; 2]; MAX_JOINTS];
+        for (slot, o) in out.iter_mut().zip(&self.observers) {
+            if let Some(o) = o {
+                *slot = o.estimates();
+            }
+        }
+        out
+    }
+
     /// The last output of joint `joint`'s observer (estimate, velocity, torque).
     pub fn observer_output(&self, joint: usize) -> Option<FrictionObserverOutput> {
         self.observers
@@ -475,7 +488,8 @@ impl Controller {
     // ------------------------------------------------------------------ lifecycle
 
     /// Takes the measured state as the reference: `q_des := q`, `q̇_des := 0`, PID
-    /// integrals and observers reset, admittance and watchdog reset, faults cleared, the
+    /// integrals reset, observers reset to their `initial_estimate_nm` (default zero, as in
+    /// the thesis), admittance and watchdog reset, faults cleared, the
     /// load-cell loops' integrators set so that the first command equals the gravity hold
     /// (bumpless). Position mode. Errors when the measurements are unusable.
     pub fn activate(&mut self, m: &Measurements) -> Result<(), ActivateError> {
@@ -500,7 +514,7 @@ impl Controller {
             p.set_integral_enabled(true);
         }
         for o in self.observers.iter_mut().flatten() {
-            o.reset([0.0, 0.0]);
+            o.reset(o.params().initial_estimate_nm);
             o.set_frozen(false);
         }
         self.observer_out = [FrictionObserverOutput::default(); MAX_JOINTS];
@@ -867,6 +881,39 @@ impl Controller {
     /// `period_s` (s): reads `m` and `input`, writes `cmd`, returns the status. Real-time:
     /// allocation-free, panic-free, no I/O. `cmd` must have one motor torque per joint (a
     /// wrong length brakes).
+    ///
+    /// Each sample needs a fresh reading: `m.seq` must advance and `m.time_s` stay within
+    /// the stale limits of [`crate::FaultConfig`] of `time_s`, or a fault latches. Here on
+    /// synthetic measurements (the crate documentation runs it against the plant):
+    ///
+    /// ```
+    /// use heavylift_control::{Controller, ControllerConfig, Joystick, OperatorInput};
+    /// use heavylift_model::{builtin, Commands, Measurements};
+    ///
+    /// let model = builtin("heavy-lift-light")?;
+    /// let mut controller = Controller::configure(model.clone(), ControllerConfig::heavy_lift_light())?;
+    /// let mut m = Measurements::new(&model, 3); // the heavy-lift robot has 3 load cells
+    /// m.q.copy_from_slice(&[0.0, -1.0, 1.05, 1.0, 0.5, 0.0]);
+    /// controller.activate(&m)?; // q_des := q
+    /// let mut cmd = Commands::new(&model);
+    /// // The operator turns joint 6 at 0.1 rad/s (joystick in joint mode).
+    /// let turn = OperatorInput {
+    ///     joystick: Joystick::Joint([0.0, 0.0, 0.0, 0.0, 0.0, 0.1]),
+    ///     ..OperatorInput::default()
+    /// };
+    /// let dt = 1e-3;
+    /// for k in 1..=100 {
+    ///     (m.seq, m.time_s) = (k, k as f64 * dt); // a new reading each period
+    ///     let status = controller.update(m.time_s, dt, &m, &turn, &mut cmd);
+    ///     assert!(status.fault.is_none());
+    /// }
+    /// // q_des of joint 6 advanced 0.1 rad/s × 0.1 s; the (synthetic) joint has not
+    /// // followed, so its PID pushes it forward on top of the gravity hold.
+    /// assert!((controller.q_des()[5] - 0.01).abs() < 1e-12);
+    /// assert!(controller.telemetry().tau_pid[5] > 0.0);
+    /// assert!(!cmd.brake && cmd.motor_torque.iter().all(|t| t.is_finite()));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn update(
         &mut self,
         time_s: f64,

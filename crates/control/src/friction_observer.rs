@@ -124,6 +124,15 @@ pub struct FrictionObserverParams {
     /// Optional bound on |â|, N·m (a safety net if a disturbance the observer cannot tell
     /// from friction, e.g. contact, persists). Range > 0. Default `None` (thesis has none).
     pub estimate_limit_nm: Option<f64>,
+    /// The estimates `[â⁺, â⁻]` the observer starts from, N·m: when it is built and at every
+    /// [`crate::Controller::activate`] (the one-sided form uses the first). Default `[0, 0]`:
+    /// the thesis's observer learns from zero, with "learning transients at the beginning of
+    /// motion" (3.2.1). A real controller can keep the estimates across power cycles: save
+    /// them at shutdown ([`FrictionObserver::estimates`], or
+    /// [`crate::Controller::observer_state`] for all joints) and start from them
+    /// ([`crate::ControllerConfig::set_observer_initial_estimates`]). Range finite, ≥ 0, and
+    /// within `estimate_limit_nm` if set.
+    pub initial_estimate_nm: [f64; 2],
 }
 
 impl Default for FrictionObserverParams {
@@ -145,6 +154,7 @@ const fn fp(k: f64, mu: f64, law: CompensationLaw, two_sided: bool) -> FrictionO
         },
         velocity_floor_rad_s: 1e-3,
         estimate_limit_nm: None,
+        initial_estimate_nm: [0.0; 2],
     }
 }
 
@@ -185,6 +195,15 @@ impl FrictionObserverParams {
         check_opt_pos("shaping.lowpass_hz", self.shaping.lowpass_hz)?;
         check_pos("velocity_floor_rad_s", self.velocity_floor_rad_s)?;
         check_opt_pos("estimate_limit_nm", self.estimate_limit_nm)?;
+        for (i, a) in self.initial_estimate_nm.iter().enumerate() {
+            let within = self.estimate_limit_nm.map_or(true, |l| *a <= l);
+            if !(a.is_finite() && *a >= 0.0 && within) {
+                return Err(ParamError::new(
+                    format!("initial_estimate_nm[{i}]"),
+                    format!("{a} must be finite, ≥ 0 and within estimate_limit_nm"),
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -242,14 +261,15 @@ pub struct FrictionObserver {
 }
 
 impl FrictionObserver {
-    /// Builds an observer with zero estimates.
+    /// Builds an observer starting from `params.initial_estimate_nm` (default zero).
     pub fn new(params: FrictionObserverParams) -> Result<Self, ParamError> {
         params
             .validate()
             .map_err(|e| e.within("friction_observer"))?;
+        let [ep, en] = params.initial_estimate_nm;
         Ok(Self {
             params,
-            estimate: [0.0; 2],
+            estimate: if params.two_sided { [ep, en] } else { [ep; 2] },
             pending: 0.0,
             pending_side: 0,
             qd_prev: None,
@@ -821,6 +841,101 @@ mod tests {
             );
         }
         assert_eq!(obs.estimates()[0], 50.0);
+    }
+
+    /// The joint-6 model with `friction` N·m of Coulomb friction on a 3 s ramp, the observer
+    /// (`law`) starting from `initial`: the joint positions of every step, the time of the
+    /// first motion, and the largest |â − true friction| while moving.
+    fn ramp_from(friction: f64, law: CompensationLaw, initial: [f64; 2]) -> (Vec<f64>, f64, f64) {
+        let (mut j, mut pid) = joint6(friction, friction);
+        let mut obs = FrictionObserver::new(FrictionObserverParams {
+            law,
+            initial_estimate_nm: initial,
+            ..FrictionObserverParams::HEAVY_LIFT[2]
+        })
+        .unwrap();
+        assert_eq!(
+            obs.estimates(),
+            [initial[0]; 2],
+            "one-sided: the first is used"
+        );
+        let (mut q, mut first_motion, mut est) = (Vec::new(), f64::NAN, 0.0_f64);
+        run(&mut j, &mut pid, &mut obs, 3.0, ramp, |t, j, o| {
+            q.push(j.q);
+            if j.qd != 0.0 {
+                if first_motion.is_nan() {
+                    first_motion = t;
+                }
+                est = est.max((o.estimate_nm - j.true_friction()).abs());
+            }
+        });
+        (q, first_motion, est)
+    }
+
+    #[test]
+    fn a_saved_estimate_removes_the_learning_transient() {
+        use CompensationLaw::Standard;
+        // The friction's effect: the largest deviation from the frictionless joint's motion
+        // under the same PID (which lags the ramp by itself).
+        let (free, _, _) = ramp_from(0.0, Standard, [0.0, 0.0]);
+        let deviation = |q: &[f64]| {
+            q.iter()
+                .zip(&free)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
+        let (q_zero, t_zero, est_zero) = ramp_from(40.0, Standard, [0.0, 0.0]);
+        let (q_saved, t_saved, est_saved) = ramp_from(40.0, Standard, [40.0, 40.0]);
+        let composite = CompensationLaw::COMPOSITE_DEFAULT;
+        let (q_comp, t_comp, _) = ramp_from(40.0, composite, [40.0, 40.0]);
+        let (dev_zero, dev_saved, dev_comp) =
+            (deviation(&q_zero), deviation(&q_saved), deviation(&q_comp));
+        eprintln!(
+            "standard law from zero: breakaway at {t_zero:.3} s, deviation {dev_zero:.2e} rad, \
+             estimate off by up to {est_zero:.1} N·m; from the saved 40 N·m: {t_saved:.3} s, \
+             {dev_saved:.2e} rad, {est_saved:.2} N·m; composite law from the saved 40 N·m: \
+             {t_comp:.3} s, {dev_comp:.2e} rad"
+        );
+        // From zero the estimate starts a whole friction level off.
+        assert!(est_zero > 39.0);
+        // The standard law applies â·sgn(0) = 0 at rest: the saved estimate does not help the
+        // joint break away (same instant, the PID alone) ...
+        assert_eq!(t_saved, t_zero);
+        // ... but from then on the estimate is right and the friction's effect smaller.
+        assert!(est_saved < 2.0, "estimate off by {est_saved}");
+        assert!(dev_saved < dev_zero, "{dev_saved} vs {dev_zero}");
+        // The composite law uses the saved estimate at rest too: earlier breakaway.
+        assert!(t_comp < t_saved && dev_comp < dev_saved, "{dev_comp}");
+    }
+
+    #[test]
+    fn initial_estimates_are_validated_and_two_sided_keeps_both() {
+        let obs = FrictionObserver::new(FrictionObserverParams {
+            initial_estimate_nm: [14.58, 6.01],
+            ..FrictionObserverParams::ADEPT[2]
+        })
+        .unwrap();
+        assert_eq!(obs.estimates(), [14.58, 6.01]);
+        for (bad, limit) in [
+            ([-1.0, 0.0], None),
+            ([0.0, f64::NAN], None),
+            ([f64::INFINITY, 0.0], None),
+            ([0.0, 60.0], Some(50.0)),
+        ] {
+            let p = FrictionObserverParams {
+                initial_estimate_nm: bad,
+                estimate_limit_nm: limit,
+                ..Default::default()
+            };
+            assert!(
+                p.validate()
+                    .unwrap_err()
+                    .param
+                    .starts_with("initial_estimate_nm"),
+                "{bad:?}"
+            );
+            assert!(FrictionObserver::new(p).is_err());
+        }
     }
 
     #[test]

@@ -8,6 +8,59 @@
 //! `heavylift_model::io::Measurements`, writing `heavylift_model::io::Commands` and a
 //! [`Status`]. It is assembled from the blocks below, each usable alone.
 //!
+//! ## Lifecycle
+//! [`Controller::configure`] (validate, allocate; not real-time) → [`Controller::activate`]
+//! (the measured state becomes the reference, bumpless) → [`Controller::update`] once per
+//! control period (real-time) → [`Controller::deactivate`] (brakes). Against the plant of
+//! `heavylift-sim` through the [`heavylift_model::Hardware`] interface (a real robot
+//! implements the same `read` / `write`):
+//!
+//! ```
+//! use heavylift_control::{Controller, ControllerConfig, Joystick, OperatorInput};
+//! use heavylift_model::{builtin, Commands, Hardware, Measurements};
+//! use heavylift_sim::{Plant, PlantParams};
+//!
+//! let model = builtin("heavy-lift-light")?;
+//! // The robot: at rest, holding its weight (thesis friction, Tables 23-24).
+//! let mut plant = Plant::new(model.clone(), PlantParams::for_model(&model), None, Default::default())?;
+//! plant.set_state(&[0.0, -1.0, 1.05, 1.0, 0.5, 0.0], &[0.0; 6])?;
+//! let hold = plant.hold_torques();
+//! plant.preset_motor_torques(hold.as_slice());
+//!
+//! // configure: the controller's own model (here exact) and the thesis's gains.
+//! let mut controller = Controller::configure(model.clone(), ControllerConfig::heavy_lift_light())?;
+//! let (mut m, mut cmd) = (Measurements::new(&model, 3), Commands::new(&model));
+//! plant.read(&mut m);
+//! controller.activate(&m)?;
+//! let start = controller.desired_endpoint_pose().translation.vector;
+//!
+//! // update: read → update → write → run the plant one period. Joystick up at 5 cm/s.
+//! let period = 1e-3;
+//! let up = OperatorInput {
+//!     joystick: Joystick::Cartesian([0.0, 0.0, 0.05, 0.0, 0.0, 0.0]),
+//!     ..OperatorInput::default()
+//! };
+//! for _ in 0..200 {
+//!     let status = controller.update(m.time_s, period, &m, &up, &mut cmd);
+//!     assert!(status.fault.is_none());
+//!     plant.write(&cmd);
+//!     plant.advance(period)?;
+//!     plant.read(&mut m);
+//! }
+//! // The desired endpoint (base frame) rose 5 cm/s × 0.2 s, straight up.
+//! let rise = controller.desired_endpoint_pose().translation.vector - start;
+//! assert!((rise.z - 0.01).abs() < 1e-4 && rise.xy().norm() < 1e-4);
+//!
+//! // deactivate: from the next sample on, zero torque with the brakes engaged.
+//! controller.deactivate();
+//! controller.update(m.time_s, period, &m, &OperatorInput::default(), &mut cmd);
+//! assert!(cmd.brake && cmd.motor_torque.iter().all(|t| *t == 0.0));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! `cargo run --release -p heavylift-experiments --example minimal` runs a longer version
+//! and prints the tracking error.
+//!
 //! | assembly | file | thesis |
 //! |---|---|---|
 //! | [`Controller`] | `controller.rs` | Figures 9, 10, 13, 14; 2.2-2.3 |

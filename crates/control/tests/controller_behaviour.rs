@@ -854,6 +854,61 @@ fn friction_compensation_crossfades_and_observers_freeze_in_insertion() {
 }
 
 #[test]
+fn observer_estimates_survive_a_power_cycle_when_saved() {
+    // Session 1: joint 6 commanded forward and moving (synthetic velocity, held position:
+    // the PID pushes forward against "friction"), its observer learns.
+    let mut r = Rig::new("heavy-lift-light", &Q_A);
+    r.m.qd[5] = 0.2;
+    r.activate();
+    assert_eq!(
+        r.c.observer_state(),
+        [[0.0; 2]; 6],
+        "thesis default: from zero"
+    );
+    for _ in 0..500 {
+        r.step(&joint(5, 0.2));
+    }
+    let saved = r.c.observer_state();
+    assert!(saved[5][0] > 1.0, "joint 6 learnt something: {saved:?}");
+    assert_eq!(saved[0], [0.0; 2], "no observer on the force-loop joints");
+    // Re-activation without the option starts from zero again (the thesis).
+    r.activate();
+    assert_eq!(r.c.observer_state()[5], [0.0; 2]);
+    // Session 2 (a new controller) started from the saved estimates: they are there at
+    // activation and the first sample already compensates with them (standard law,
+    // τ_fc = â·sgn q̇, and q̇ > 0).
+    let mut config = ControllerConfig::heavy_lift_light();
+    config.set_observer_initial_estimates(&saved);
+    let mut r2 = Rig::with_config("heavy-lift-light", &Q_A, config);
+    r2.m.qd[5] = 0.2;
+    r2.activate();
+    assert_eq!(r2.c.observer_state(), saved);
+    r2.step(&OperatorInput::default());
+    assert!((r2.c.telemetry().tau_friction[5] - saved[5][0]).abs() < 1e-9);
+    // Every activation returns to them.
+    for _ in 0..200 {
+        r2.step(&OperatorInput::default());
+    }
+    assert_ne!(r2.c.observer_state()[5], saved[5]);
+    r2.activate();
+    assert_eq!(r2.c.observer_state(), saved);
+    // Unusable saved values start from 0 (negative, non-finite) or the estimate limit.
+    let mut config = ControllerConfig::heavy_lift_light();
+    if let Some(o) = &mut config.joints[4].observer {
+        o.estimate_limit_nm = Some(50.0);
+    }
+    let mut bad = [[0.0; 2]; 6];
+    bad[3] = [-5.0, -5.0];
+    bad[4] = [80.0, 80.0];
+    bad[5] = [f64::NAN, f64::NAN];
+    config.set_observer_initial_estimates(&bad);
+    let mut r3 = Rig::with_config("heavy-lift-light", &Q_A, config);
+    r3.activate();
+    let s = r3.c.observer_state();
+    assert_eq!([s[3], s[4], s[5]], [[0.0; 2], [50.0; 2], [0.0; 2]]);
+}
+
+#[test]
 fn gravity_compensation_uses_the_apparent_gravity() {
     let mut r = Rig::new("heavy-lift-light", &Q_A);
     r.activate();

@@ -596,6 +596,36 @@ impl Plant {
     }
 
     /// Advance by one physics step of `params.physics_dt_s`.
+    ///
+    /// ```
+    /// use heavylift_model::{builtin, Commands, Hardware};
+    /// use heavylift_sim::{Plant, PlantParams};
+    ///
+    /// let model = builtin("heavy-lift-light")?;
+    /// // Heavy-lift actuation and the joint friction of Tables 23-24; 0.5 ms steps.
+    /// let mut plant = Plant::new(model.clone(), PlantParams::for_model(&model), None, Default::default())?;
+    /// plant.set_state(&[0.0, -1.0, 1.05, 1.0, 0.5, 0.0], &[0.0; 6])?;
+    /// let hold = plant.hold_torques(); // the motor torques that hold the weight
+    /// plant.preset_motor_torques(hold.as_slice());
+    /// let mut cmd = Commands::new(&model);
+    /// cmd.motor_torque.copy_from(&hold);
+    /// // 100 N·m more on joint 6 is within its friction: the joint sticks, the friction
+    /// // holding exactly the extra torque.
+    /// cmd.motor_torque[5] += 100.0;
+    /// plant.write(&cmd);
+    /// let q6 = plant.q()[5];
+    /// for _ in 0..200 {
+    ///     plant.step()?; // 0.1 s
+    /// }
+    /// assert!(plant.true_state().stuck[5] && (plant.q()[5] - q6).abs() < 1e-12);
+    /// assert!((plant.true_state().friction[5] + 100.0).abs() < 1e-6);
+    /// // 1000 N·m more breaks it away; the friction opposes the motion.
+    /// cmd.motor_torque[5] += 1000.0;
+    /// plant.write(&cmd);
+    /// plant.advance(0.1)?; // the same as 200 steps
+    /// assert!(plant.qd()[5] > 0.0 && plant.true_state().friction[5] < 0.0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn step(&mut self) -> Result<(), StepError> {
         let dt = self.params.physics_dt_s;
         let n = self.model.dof();
