@@ -1,5 +1,14 @@
-//! # heavylift-sim — the plant (phase 1: the parts that do not need the multibody model)
+//! # heavylift-sim — the plant
 //!
+//! [`Plant`] is the simulated manipulator behind the hardware interface
+//! ([`heavylift_model::Hardware`]: `read` measurements, `write` commands), so a controller
+//! cannot tell it from the robot. [`Plant::step`] is a staged pipeline (position →
+//! environment and contact → actuation → acceleration → implicit joint friction with true
+//! sticking → integration; see [`plant`]), allocation-free and deterministic. Its parts:
+//!
+//! - [`plant`]: multibody dynamics (from `heavylift-model`), heavy-lift actuation (base
+//!   actuators of eq. 2.5, roller screws of eq. 2.7, actuator lag), joint friction (Tables 23,
+//!   24; the AdeptOne's), sensors (encoders, load cells, both F/T sensors, accelerometer).
 //! - [`ship`]: prescribed base motion (sinusoids, seeded sea state), apparent gravity and the
 //!   base accelerometer's specific force.
 //! - [`environment`]: static environment solids (convex block minus convex cuts, exact signed
