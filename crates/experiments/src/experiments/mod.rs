@@ -4,6 +4,7 @@ use crate::registry::ExperimentEntry;
 
 pub mod environment_step;
 pub mod friction_extraction;
+pub mod insertion;
 pub mod plant;
 pub mod representative_task;
 
@@ -14,4 +15,8 @@ pub static ALL: &[ExperimentEntry] = &[
     representative_task::ENTRY,
     friction_extraction::ENTRY,
     environment_step::ENTRY,
+    insertion::FORCE_IMPACT,
+    insertion::ENDPOINT_SPIRAL,
+    insertion::ALIGNED_INSERTION,
+    insertion::MISALIGNED_INSERTION,
 ];

@@ -1,0 +1,528 @@
+//! Building and running one insertion scene: wing placement from the reference pose, the
+//! start pose by inverse kinematics, the plant with the 2-lug payload, the controller in
+//! insertion mode, and the closed loop with per-sample recording.
+
+use heavylift_control::config::ControllerConfig;
+use heavylift_control::mode::{Mode, OperatorInput};
+use heavylift_control::Controller;
+use heavylift_identify::feedforward::FeedForward;
+use heavylift_model::io::{Commands, Hardware, Measurements, Wrench as IoWrench};
+use heavylift_model::{jacobians, Data, Model, Pose};
+use heavylift_sim::scenes::{FlatWingParams, LightPayloadParams, SlottedWingParams};
+use heavylift_sim::{
+    ContactModel, ContactParams, Environment, Plant, PlantFrictionParams, PlantParams,
+};
+use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+use super::params::{
+    invalid, ControllerParams, FrictionMethod, FrictionParams, PoseParams, SensorParams,
+    TimingParams,
+};
+use crate::registry::RunError;
+
+/// The wing of a scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Wing {
+    /// The flat underside (3.3.1, 3.3.2).
+    Flat(FlatWingParams),
+    /// The slotted wing (3.3.3, 3.3.4).
+    Slotted(SlottedWingParams),
+}
+
+/// Everything a run needs (borrowed from an experiment's parameters).
+#[derive(Clone, Debug)]
+pub struct SceneParams<'a> {
+    /// Robot name or path.
+    pub robot: &'a str,
+    /// Seed of the sensor noise (inert with the default noise-free sensors).
+    pub seed: u64,
+    /// Timing.
+    pub timing: TimingParams,
+    /// Poses.
+    pub pose: &'a PoseParams,
+    /// Friction.
+    pub friction: FrictionParams,
+    /// Controller settings.
+    pub controller: ControllerParams,
+    /// Sensors.
+    pub sensors: SensorParams,
+    /// Contact model.
+    pub contact: ContactParams,
+    /// Payload geometry.
+    pub payload: LightPayloadParams,
+    /// Contact weight of every lug sample point (see [`super::params::ContactWeightParams`]).
+    pub lug_point_weight: f64,
+    /// Wing.
+    pub wing: Wing,
+}
+
+/// The geometry of a built scene (for metrics and plots).
+#[derive(Clone, Debug)]
+pub struct SceneGeometry {
+    /// World ← mating frame of the wing (origin on the underside at the slot centre; +y up
+    /// into the wing, x across the slot, z along it).
+    pub mating_world: Isometry3<f64>,
+    /// Endpoint ← payload contact body (the robot file's payload frame).
+    pub payload_in_endpoint: Isometry3<f64>,
+    /// The payload geometry parameters.
+    pub payload: LightPayloadParams,
+    /// The wing.
+    pub wing: Wing,
+    /// Start configuration (inverse kinematics of the offset pose).
+    pub q0: Vec<f64>,
+    /// Endpoint position at the start, base frame, m.
+    pub endpoint0: Vector3<f64>,
+}
+
+/// One control sample of a run.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample {
+    /// Time, s.
+    pub t: f64,
+    /// User force on the handle, handle (= payload) axes, N.
+    pub user_force: Vector3<f64>,
+    /// True contact force of the wing on the payload, endpoint (= payload) axes, N.
+    pub contact_force: Vector3<f64>,
+    /// True contact torque on the payload about the endpoint, endpoint axes, N·m.
+    pub contact_torque: Vector3<f64>,
+    /// Endpoint position, base frame, m.
+    pub endpoint: Vector3<f64>,
+    /// Desired endpoint position (forward kinematics of q_des), base frame, m.
+    pub desired: Vector3<f64>,
+    /// Payload pose in the mating frame.
+    pub payload_in_mating: Isometry3<f64>,
+    /// Active contact points on the front lug, the rear lug and the body.
+    pub contacts: [u16; 3],
+    /// Largest penetration, m.
+    pub max_depth_m: f64,
+    /// The controller's jam watchdog has an event latched.
+    pub watchdog: bool,
+    /// The controller is in insertion mode.
+    pub insertion_mode: bool,
+    /// Measured joint positions, rad (m); entries beyond the joint count are 0.
+    pub q: [f64; 6],
+    /// Desired joint positions, rad (m).
+    pub q_des: [f64; 6],
+    /// Desired endpoint twist of the admittance law, endpoint frame `[v; ω]`.
+    pub desired_twist: [f64; 6],
+}
+
+/// A finished run.
+#[derive(Clone, Debug)]
+pub struct RunRecord {
+    /// One sample per control period.
+    pub samples: Vec<Sample>,
+    /// Scene geometry.
+    pub geometry: SceneGeometry,
+    /// A controller fault latched during the run (its debug text), if any.
+    pub fault: Option<String>,
+    /// The first watchdog event (debug text), if any.
+    pub watchdog_event: Option<String>,
+    /// Largest contact count of one step.
+    pub max_contacts: usize,
+    /// Wall-clock time of the closed loop, s.
+    pub wall_s: f64,
+}
+
+pub(crate) fn failed(what: &str, e: impl std::fmt::Display) -> RunError {
+    RunError::Failed(format!("{what}: {e}"))
+}
+
+pub(crate) fn to_isometry(p: &Pose) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(p.translation.vector),
+        UnitQuaternion::from_rotation_matrix(&p.rotation),
+    )
+}
+
+/// Rotation about the reference payload axes X, Y, Z by the angles (deg), `Rx·Ry·Rz`.
+pub fn misalignment_rotation(deg: &[f64; 3]) -> UnitQuaternion<f64> {
+    let [a, b, c] = deg.map(f64::to_radians);
+    UnitQuaternion::from_axis_angle(&Vector3::x_axis(), a)
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), b)
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), c)
+}
+
+/// Joint positions that put the endpoint at `target` (base frame), by Newton iterations on
+/// the base Jacobian from `q_start`. Not real-time.
+pub fn solve_ik(
+    model: &Model,
+    q_start: &[f64],
+    target: &Isometry3<f64>,
+) -> Result<Vec<f64>, String> {
+    let n = model.dof();
+    let mut q = q_start.to_vec();
+    let mut data = Data::new(model);
+    for _ in 0..100 {
+        jacobians(model, &mut data, &q).map_err(|e| e.to_string())?;
+        let cur = to_isometry(&data.endpoint);
+        let dp = target.translation.vector - cur.translation.vector;
+        let dr = (target.rotation * cur.rotation.inverse()).scaled_axis();
+        if dp.norm() < 1e-12 && dr.norm() < 1e-12 {
+            break;
+        }
+        let e = DVector::from_column_slice(&[dp.x, dp.y, dp.z, dr.x, dr.y, dr.z]);
+        let j: DMatrix<f64> = data.jacobian_base.clone();
+        let dq = j
+            .lu()
+            .solve(&e)
+            .ok_or_else(|| "singular Jacobian".to_string())?;
+        for i in 0..n {
+            q[i] += dq[i];
+        }
+    }
+    jacobians(model, &mut data, &q).map_err(|e| e.to_string())?;
+    let cur = to_isometry(&data.endpoint);
+    let err = (target.translation.vector - cur.translation.vector).norm()
+        + (target.rotation * cur.rotation.inverse()).angle();
+    if err.is_nan() || err >= 1e-9 {
+        return Err(format!("did not converge (residual {err:.3e})"));
+    }
+    if !model.within_limits(&q) {
+        return Err(format!("solution {q:?} is outside the joint limits"));
+    }
+    Ok(q)
+}
+
+/// Builds the geometry: wing placed from `q_ref`, start configuration by IK.
+pub fn build_geometry(p: &SceneParams<'_>, model: &Model) -> Result<SceneGeometry, RunError> {
+    let payload_in_endpoint = to_isometry(&model.endpoint.pose_in_last_link).inverse()
+        * to_isometry(&model.payload_frame.pose_in_last_link);
+    let mut data = Data::new(model);
+    jacobians(model, &mut data, &p.pose.q_ref).map_err(|e| failed("kinematics at q_ref", e))?;
+    let endpoint_ref = to_isometry(&data.endpoint);
+    let payload_ref = endpoint_ref * payload_in_endpoint;
+    let up = payload_ref.rotation * Vector3::y();
+    if up.z < 0.999 {
+        return Err(invalid(
+            "pose.q_ref",
+            format!(
+                "the payload must be level at q_ref (payload +Y up): its +Y is {:.4?} in the base frame",
+                up
+            ),
+        )
+        .into());
+    }
+    // Mating frame = the reference payload frame raised to the lug tops (aligned: same axes).
+    let mating_world = payload_ref * Isometry3::translation(0.0, p.payload.lug_top_y(), 0.0);
+    let o = p.pose.offset_m;
+    let start_payload = payload_ref
+        * Isometry3::from_parts(
+            Translation3::new(o[0], o[1], o[2]),
+            misalignment_rotation(&p.pose.misalignment_deg),
+        );
+    let start_endpoint = start_payload * payload_in_endpoint.inverse();
+    let q0 = solve_ik(model, &p.pose.q_ref, &start_endpoint)
+        .map_err(|e| invalid("pose", format!("inverse kinematics of the start pose: {e}")))?;
+    Ok(SceneGeometry {
+        mating_world,
+        payload_in_endpoint,
+        payload: p.payload,
+        wing: p.wing,
+        q0,
+        endpoint0: start_endpoint.translation.vector,
+    })
+}
+
+fn controller_config(p: &SceneParams<'_>, model: &Model) -> Result<ControllerConfig, RunError> {
+    let mut c = ControllerConfig::for_robot(&model.name).ok_or_else(|| {
+        invalid(
+            "robot",
+            format!("no built-in controller configuration for `{}`", model.name),
+        )
+    })?;
+    let cp = &p.controller;
+    c.admittance.translational = cp.translational_admittance;
+    c.admittance.rotational = cp.rotational_admittance;
+    c.admittance.user_gain = cp.user_gain;
+    for db in [&mut c.handle_deadband, &mut c.contact_deadband] {
+        db.force.width = cp.force_deadband_n;
+        db.force.transition = db.force.transition.min(2.0 * cp.force_deadband_n);
+        db.torque.width = cp.torque_deadband_nm;
+        db.torque.transition = db.torque.transition.min(2.0 * cp.torque_deadband_nm);
+    }
+    let f = &p.friction;
+    match (f.enabled, f.method) {
+        // No friction to compensate on joints 4-6 (frictionless plant, or the plant's
+        // friction already scaled to what is left uncompensated).
+        (false, _) | (true, FrictionMethod::PlantScaled) => c.compensation.feedforward = false,
+        (true, FrictionMethod::Feedforward) => {
+            c.compensation.feedforward = true;
+            let plant = PlantParams::for_model(model);
+            for j in 3..model.dof().min(c.joints.len()) {
+                c.joints[j].feedforward = Some(FeedForward::new(
+                    plant.friction.laws[j],
+                    1.0 - f.uncompensated_fraction,
+                ));
+            }
+        }
+    }
+    Ok(c)
+}
+
+fn plant_params(p: &SceneParams<'_>, model: &Model) -> PlantParams {
+    let n = model.dof();
+    let mut params = PlantParams::for_model(model);
+    params.physics_dt_s = p.timing.physics_dt_s;
+    if !p.friction.enabled {
+        params.friction = PlantFrictionParams::none(n);
+    } else if p.friction.method == FrictionMethod::PlantScaled {
+        for k in 3..n {
+            params.friction.scale[k] = p.friction.uncompensated_fraction;
+        }
+    }
+    params.sensors.seed = p.seed;
+    params.sensors.force_noise_n = p.sensors.force_noise_n;
+    params.sensors.torque_noise_nm = p.sensors.torque_noise_nm;
+    params.sensors.encoder_resolution = p.sensors.encoder_resolution;
+    params
+}
+
+/// Runs one scene: `user(t)` is the user's force on the handle (handle axes, N). Progress
+/// is reported as `progress.0 + progress.1·fraction`.
+pub fn run_scene(
+    p: &SceneParams<'_>,
+    user: &dyn Fn(f64) -> Vector3<f64>,
+    progress: (f64, f64),
+) -> Result<RunRecord, RunError> {
+    let model = heavylift_model::load(p.robot).map_err(|e| invalid("robot", e.to_string()))?;
+    p.pose.validate_for(&model)?;
+    let n = model.dof();
+    let geometry = build_geometry(p, &model)?;
+    let solid = match &p.wing {
+        Wing::Flat(w) => w.build(geometry.mating_world),
+        Wing::Slotted(w) => w.build(geometry.mating_world),
+    }
+    .map_err(|e| invalid("wing", e.to_string()))?;
+    let mut payload_geometry = p
+        .payload
+        .build()
+        .map_err(|e| invalid("payload", e.to_string()))?;
+    // Primitives 0 and 1 are the front and rear lugs (LightPayloadParams::build).
+    for lug in 0..2 {
+        payload_geometry
+            .set_primitive_weight(lug, p.lug_point_weight)
+            .map_err(|e| invalid("contact_weights.lug_point_weight", e.to_string()))?;
+    }
+    let contact = ContactModel::new(Environment::new().with(solid), payload_geometry, p.contact)
+        .map_err(|e| invalid("contact", e.to_string()))?;
+    let mut plant = Plant::new(
+        model.clone(),
+        plant_params(p, &model),
+        Some(contact),
+        geometry.payload_in_endpoint,
+    )
+    .map_err(|e| failed("plant", e))?;
+    plant
+        .set_state(&geometry.q0, &vec![0.0; n])
+        .map_err(|e| failed("initial state", e))?;
+    let hold = plant.hold_torques();
+    plant.preset_motor_torques(hold.as_slice());
+
+    let config = controller_config(p, &model)?;
+    let load_cells = config.actuation.load_cells();
+    let mut ctrl =
+        Controller::configure(model.clone(), config).map_err(|e| failed("controller", e))?;
+    let mut meas = Measurements::new(&model, load_cells);
+    let mut cmd = Commands::new(&model);
+    plant.read(&mut meas);
+    ctrl.activate(&meas)
+        .map_err(|e| failed("controller activation", e))?;
+
+    let t = p.timing;
+    let samples = t.samples();
+    let substeps = t.substeps();
+    let dt_ctrl = t.control_period_s;
+    let mut out = Vec::with_capacity(samples);
+    let mut fault = None;
+    let mut watchdog_event = None;
+    let mut max_contacts = 0usize;
+    let start = std::time::Instant::now();
+    let mating_inv = geometry.mating_world.inverse();
+    for k in 0..samples {
+        let time = plant.time_s();
+        let f_user = user(time);
+        plant.set_handle_wrench(IoWrench {
+            force: f_user,
+            torque: Vector3::zeros(),
+        });
+        plant.read(&mut meas);
+        let input = OperatorInput {
+            mode: Mode::Insertion,
+            tare: p.controller.tare_at_start && k < 2,
+            ..OperatorInput::default()
+        };
+        let status = *ctrl.update(time, dt_ctrl, &meas, &input, &mut cmd);
+        if fault.is_none() {
+            if let Some(f) = status.fault {
+                fault = Some(format!("t = {time:.3} s: {f:?}"));
+            }
+        }
+        if watchdog_event.is_none() {
+            if let Some(w) = status.watchdog {
+                watchdog_event = Some(format!("t = {time:.3} s: {w:?}"));
+            }
+        }
+        plant.write(&cmd);
+        for _ in 0..substeps {
+            plant
+                .step()
+                .map_err(|e| failed(&format!("plant step at t = {:.4} s", plant.time_s()), e))?;
+            if let Some(c) = plant.last_contact() {
+                max_contacts = max_contacts.max(c.contact_count);
+            }
+        }
+        let endpoint = to_isometry(&plant.endpoint_pose());
+        let (cf, ct) = match plant.last_contact() {
+            Some(c) => {
+                let w = c.wrench_in_frame(&endpoint);
+                (w.force, w.torque)
+            }
+            None => (Vector3::zeros(), Vector3::zeros()),
+        };
+        let mut contacts = [0u16; 3];
+        let mut depth = 0.0f64;
+        if let Some(cm) = plant.contact_model() {
+            for c in cm.contacts() {
+                let i = (c.primitive as usize).min(2);
+                contacts[i] = contacts[i].saturating_add(1);
+                depth = depth.max(c.depth_m);
+            }
+        }
+        let payload_world = endpoint * geometry.payload_in_endpoint;
+        let mut qa = [0.0; 6];
+        let mut qda = [0.0; 6];
+        for (j, (a, b)) in plant.q().iter().zip(ctrl.q_des()).enumerate().take(6) {
+            qa[j] = *a;
+            qda[j] = *b;
+        }
+        out.push(Sample {
+            t: plant.time_s(),
+            user_force: f_user,
+            contact_force: cf,
+            contact_torque: ct,
+            endpoint: endpoint.translation.vector,
+            desired: ctrl.desired_endpoint_pose().translation.vector,
+            payload_in_mating: mating_inv * payload_world,
+            contacts,
+            max_depth_m: depth,
+            watchdog: status.watchdog.is_some(),
+            insertion_mode: status.mode == Mode::Insertion,
+            q: qa,
+            q_des: qda,
+            desired_twist: status.desired_twist,
+        });
+        if k % 500 == 0 {
+            crate::progress::report(progress.0 + progress.1 * k as f64 / samples as f64);
+        }
+    }
+    crate::progress::report(progress.0 + progress.1);
+    Ok(RunRecord {
+        samples: out,
+        geometry,
+        fault,
+        watchdog_event,
+        max_contacts,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// A point of the payload frame in the mating frame at sample `s`.
+pub fn in_mating(s: &Sample, p_payload: &Vector3<f64>) -> Vector3<f64> {
+    (s.payload_in_mating * Point3::from(*p_payload)).coords
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiments::insertion::params::{PoseParams, SensorParams};
+
+    fn scene(pose: &PoseParams) -> SceneParams<'_> {
+        SceneParams {
+            robot: "heavy-lift-light",
+            seed: 1,
+            timing: TimingParams::default(),
+            pose,
+            friction: FrictionParams::default(),
+            controller: ControllerParams::default(),
+            sensors: SensorParams::default(),
+            contact: ContactParams::default(),
+            payload: LightPayloadParams::default(),
+            lug_point_weight: 1.0 / 12.0,
+            wing: Wing::Slotted(SlottedWingParams::default()),
+        }
+    }
+
+    #[test]
+    fn reference_pose_is_level_and_the_start_pose_is_exact() {
+        let model = heavylift_model::builtin("heavy-lift-light").unwrap();
+        let pose = PoseParams {
+            q_ref: super::super::default_q_ref(),
+            offset_m: [-0.1, -0.08, 0.02],
+            misalignment_deg: [3.0, -3.0, 1.0],
+        };
+        let g = build_geometry(&scene(&pose), &model).unwrap();
+        // The mating frame is the level reference payload frame raised to the lug tops.
+        let up = g.mating_world.rotation * Vector3::y();
+        assert!((up - Vector3::z()).norm() < 1e-12, "{up:?}");
+        // The start configuration puts the payload exactly at the offset pose.
+        let mut data = Data::new(&model);
+        heavylift_model::forward_kinematics(&model, &mut data, &g.q0).unwrap();
+        let payload = to_isometry(&data.endpoint) * g.payload_in_endpoint;
+        let rel = g.mating_world.inverse() * payload;
+        let top = LightPayloadParams::default().lug_top_y();
+        let expect = Vector3::new(-0.1, -0.08 - top, 0.02);
+        assert!(
+            (rel.translation.vector - expect).norm() < 1e-9,
+            "{:?}",
+            rel.translation
+        );
+        let r = misalignment_rotation(&pose.misalignment_deg);
+        assert!((rel.rotation.inverse() * r).angle() < 1e-9);
+        // A non-level reference pose is refused, naming the key.
+        let mut bad = pose.clone();
+        bad.q_ref[3] += 0.2;
+        let e = build_geometry(&scene(&bad), &model)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("pose.q_ref"), "{e}");
+    }
+
+    #[test]
+    fn plant_and_controller_share_the_friction_split() {
+        let model = heavylift_model::builtin("heavy-lift-light").unwrap();
+        let pose = PoseParams {
+            q_ref: super::super::default_q_ref(),
+            offset_m: [0.0; 3],
+            misalignment_deg: [0.0; 3],
+        };
+        let mut p = scene(&pose);
+        let scaled = plant_params(&p, &model);
+        assert_eq!(&scaled.friction.scale[3..], &[0.2, 0.2, 0.2]);
+        assert_eq!(&scaled.friction.scale[..3], &[1.0, 1.0, 1.0]);
+        assert!(
+            !controller_config(&p, &model)
+                .unwrap()
+                .compensation
+                .feedforward
+        );
+        p.friction.method = FrictionMethod::Feedforward;
+        let full = plant_params(&p, &model);
+        assert!(full.friction.scale.iter().all(|s| *s == 1.0));
+        let c = controller_config(&p, &model).unwrap();
+        assert!(c.compensation.feedforward);
+        for j in 3..6 {
+            let ff = c.joints[j].feedforward.unwrap();
+            assert!((ff.gain - 0.8).abs() < 1e-12);
+            assert_eq!(ff.law, full.friction.laws[j]);
+        }
+        p.friction.enabled = false;
+        assert!(!plant_params(&p, &model).friction.enabled);
+        assert!(
+            !controller_config(&p, &model)
+                .unwrap()
+                .compensation
+                .feedforward
+        );
+    }
+}
