@@ -95,12 +95,28 @@ pub struct PlantFrictionParams {
     /// `scale·(1 + drift_per_s·t)` (wear, temperature; e.g. 0.3/60 for +30 % per minute).
     /// Default 0.
     pub drift_per_s: Vec<f64>,
+    /// Breakaway (static) friction of each element as a multiple of its law's value at rest
+    /// (the law at ±0 velocity in the direction of the impending motion, times `scale`),
+    /// dimensionless, ≥ 1. It applies only to an element at rest at the start of a step: a
+    /// resting element sticks while the force holding it stays within `static_factor ×` that
+    /// level and starts sliding at it; a moving element uses the kinetic level of its law.
+    /// Empty (the serde default) means 1 for every element; otherwise one entry per
+    /// actuator. Default 1 (a law's value at rest is its breakaway, as the laws of Tables 8,
+    /// 9, 23 and 24 are fitted to sliding data only and the thesis gives no static level).
+    #[serde(default)]
+    pub static_factor: Vec<f64>,
 }
 
 impl PlantFrictionParams {
     /// No friction on `n` actuators.
     pub fn none(n: usize) -> Self {
-        Self { enabled: false, laws: vec![FrictionLaw::None; n], scale: vec![1.0; n], drift_per_s: vec![0.0; n] }
+        Self {
+            enabled: false,
+            laws: vec![FrictionLaw::None; n],
+            scale: vec![1.0; n],
+            drift_per_s: vec![0.0; n],
+            static_factor: vec![1.0; n],
+        }
     }
 }
 
@@ -150,7 +166,9 @@ pub struct PlantParams {
     /// Sensors.
     pub sensors: PlantSensorParams,
     /// Velocity below which a friction element counts as at rest when reporting
-    /// `stuck`, rad/s or m/s (motor shaft for linear actuators). Default 1e-9.
+    /// `stuck`, for its breakaway at the static level (`friction.static_factor`) and, for a
+    /// direct drive the friction holds, below which its end-of-step velocity is rounding and
+    /// set to exactly 0; rad/s or m/s (motor shaft for linear actuators). Default 1e-9.
     pub rest_velocity: f64,
     /// Apply the user's handle wrench physically to the robot as well as to the handle
     /// sensor. Default false (the full-scale simulations of 3.1 neglect it).
@@ -164,11 +182,16 @@ pub struct PlantParams {
 
 impl PlantParams {
     /// Defaults for a robot: heavy-lift actuation and friction (Tables 23-24) for the
-    /// heavy-lift models, direct drive and no friction otherwise.
+    /// heavy-lift models; direct drive with the chapter-4 friction for the AdeptOne
+    /// (`adept-one`, 4 joints; see [`Self::adept_one_friction`]); direct drive and no
+    /// friction otherwise.
     pub fn for_model(model: &Model) -> Self {
         let n = model.dof();
         let heavy = model.name.starts_with("heavy-lift") && n == 6;
-        let (actuation, friction) = if heavy {
+        let adept = model.name.starts_with("adept-one") && n == 4;
+        let (actuation, friction) = if adept {
+            (ActuationParams::Direct, Self::adept_one_friction())
+        } else if heavy {
             use heavylift_model::friction::{LoadDependentFriction, MotorTorqueFriction};
             (
                 ActuationParams::heavy_lift(),
@@ -184,6 +207,7 @@ impl PlantParams {
                     ],
                     scale: vec![1.0; n],
                     drift_per_s: vec![0.0; n],
+                    static_factor: vec![1.0; n],
                 },
             )
         } else {
@@ -198,6 +222,49 @@ impl PlantParams {
             rest_velocity: 1e-9,
             apply_handle_wrench: false,
             actuator_lag_s: if heavy { vec![0.01, 0.01, 0.01, 0.0, 0.0, 0.0] } else { vec![0.0; n] },
+        }
+    }
+
+    /// The AdeptOne's joint friction (thesis chapter 4; the plant's "true" friction, which
+    /// the observers of 4.3 compensate and the fits of 4.4 extract):
+    ///
+    /// | joint | law | values | source |
+    /// |---|---|---|---|
+    /// | 1 | (4.6)/(C.1) | Table 8 as restored in [`heavylift_model::friction::AdeptJoint1Friction`] | 4.3.4.1, App. C |
+    /// | 2 | Coulomb (4.7) | 3.34 N·m | 4.3.4.2 |
+    /// | 3 | Coulomb + viscous (4.8) | 10.295 N both ways; 289 N·s/m (q̇ > 0), 240 N·s/m (q̇ < 0) | Table 9 |
+    /// | 4 | Coulomb | 0.1 N·m | 4.3.4.4 ("on the order of 0.1 Nm") |
+    ///
+    /// Joint 3: the thesis attributes Table 9's Coulomb asymmetry (6.01 N for positive,
+    /// downward velocity; 14.58 N for negative) to "uncompensated gravitational effects"
+    /// (4.3.4.3): a
+    /// constant gravity-compensation error `δ` shifts the observer's two estimates to
+    /// `F_c ∓ δ`. The true Coulomb level is therefore their mean, 10.295 N (δ = 4.285 N; the
+    /// chapter-4 experiments give the controller that gravity error so the extraction finds
+    /// Table 9 again). A gravity error does not depend on speed, so the viscous asymmetry
+    /// (289 vs 240 N·s/m) is the friction's own and is kept as printed.
+    ///
+    /// Breakaway factors are left at 1 here ([`PlantFrictionParams::static_factor`]); the
+    /// chapter-4 experiments set the static levels the thesis's observations need in their
+    /// own files (e.g. joint 3 sticking against 6 cm of PD error, 4.3.1).
+    pub fn adept_one_friction() -> PlantFrictionParams {
+        use heavylift_model::friction::{
+            AdeptJoint1Friction, AsymmetricCoulombViscous, CoulombFriction, CoulombViscous,
+        };
+        PlantFrictionParams {
+            enabled: true,
+            laws: vec![
+                FrictionLaw::AdeptJoint1(AdeptJoint1Friction::table8()),
+                FrictionLaw::Coulomb(CoulombFriction { a1: 3.34 }),
+                FrictionLaw::AsymmetricCoulombViscous(AsymmetricCoulombViscous {
+                    positive: CoulombViscous { coulomb: 10.295, viscous: 289.0 },
+                    negative: CoulombViscous { coulomb: 10.295, viscous: 240.0 },
+                }),
+                FrictionLaw::Coulomb(CoulombFriction { a1: 0.1 }),
+            ],
+            scale: vec![1.0; 4],
+            drift_per_s: vec![0.0; 4],
+            static_factor: vec![1.0; 4],
         }
     }
 
@@ -217,6 +284,14 @@ impl PlantParams {
         }
         if f.scale.iter().chain(&f.drift_per_s).any(|v| !v.is_finite()) || f.scale.iter().any(|v| *v < 0.0) {
             return Err(bad("friction.scale", "scales must be finite and ≥ 0, drifts finite".into()));
+        }
+        if !(f.static_factor.is_empty() || f.static_factor.len() == n)
+            || f.static_factor.iter().any(|v| !(v.is_finite() && *v >= 1.0))
+        {
+            return Err(bad(
+                "friction.static_factor",
+                format!("needs no entry (all 1) or {n} entries, each finite and ≥ 1"),
+            ));
         }
         if let ActuationParams::HeavyLift { screw, base } = &self.actuation {
             if n != 6 {
@@ -697,8 +772,17 @@ impl Plant {
         self.solve_friction(dt)?;
         self.update_load_forces();
         // 6. integrate
+        let direct = matches!(self.params.actuation, ActuationParams::Direct);
+        let rest = self.params.rest_velocity.max(1e-12);
         for i in 0..n {
             self.qd[i] += dt * self.qdd[i];
+            // A direct-drive element the friction solve holds ends the step at rest up to
+            // rounding (~1e-18): make that exact, so a stuck joint reads zero velocity (like an
+            // encoder that does not move: a residue would flip sgn(q̇) of a velocity-sign law or
+            // observer) and the next step sees it at rest (breakaway at the static level).
+            if direct && self.sticking[i] && self.qd[i].abs() <= rest {
+                self.qd[i] = 0.0;
+            }
             self.q[i] += dt * self.qd[i];
         }
         // Friction work. The discrete kinetic-energy change of the friction impulse is
@@ -768,7 +852,10 @@ impl Plant {
                     FrictionLaw::MotorTorquePerSign(_) | FrictionLaw::AdeptJoint1(_) | FrictionLaw::AsymmetricCoulombViscous(_)
                 );
                 let neg = if asymmetric { at(-f64::MIN_POSITIVE) } else { pos };
-                (kin, pos.max(floor), neg.max(floor))
+                // At rest the breakaway is the static level (`static_factor` × the law at ±0).
+                let rest = self.params.rest_velocity.max(1e-12);
+                let stat = if v.abs() <= rest { f.static_factor.get(k).copied().unwrap_or(1.0) } else { 1.0 };
+                (kin, (stat * pos).max(floor), (stat * neg).max(floor))
             } else {
                 (0.0, 0.0, 0.0)
             };

@@ -2,6 +2,7 @@
 
 use crate::registry::ExperimentEntry;
 
+pub mod adept_position;
 pub mod environment_step;
 pub mod friction_extraction;
 pub mod insertion;
@@ -19,4 +20,7 @@ pub static ALL: &[ExperimentEntry] = &[
     insertion::ENDPOINT_SPIRAL,
     insertion::ALIGNED_INSERTION,
     insertion::MISALIGNED_INSERTION,
+    adept_position::JOINT_SINUSOIDS,
+    adept_position::CARTESIAN_SQUARE,
+    adept_position::FRICTION_EXTRACTION,
 ];
