@@ -595,6 +595,26 @@ fn outcome(name: &str, p: &SlotParams, r: &RunRecord) -> Outcome {
     if p.user.slide {
         out.metric("slide_distance_m", m.slide_distance_m);
         out.metric("min_slide_window_travel_m", m.min_window_travel_m);
+        // Figure 36: the wall's reaction across the slot rises to near k_U × 100 N = 500 N
+        // before the slide and averages ~250 N during it.
+        let t0 = p.user.slide_start_s;
+        let across = |a: f64, b: f64| {
+            metrics::mean(
+                &r.samples
+                    .iter()
+                    .filter(|x| x.t >= a && x.t < b)
+                    .map(|x| x.contact_force.x.abs())
+                    .collect::<Vec<_>>(),
+            )
+        };
+        out.metric("wall_force_before_slide_n", across(t0 - 1.0, t0));
+        out.metric(
+            "wall_force_during_slide_n",
+            across(t0 + p.user.ramp_s + 0.5, p.timing.duration_s + 1.0),
+        );
+    }
+    if p.metrics.check_goal_time {
+        out.metric("goal_time_s", p.metrics.goal_time_s);
     }
     out.metric("max_contact_points", r.max_contacts as f64);
     out.check_flag("inserted", true);
