@@ -5,7 +5,6 @@
 #![allow(unsafe_code)] // a GlobalAlloc implementation is unsafe by definition
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use heavylift_control::admittance::{Admittance, AdmittanceParams};
 use heavylift_control::base_actuators::{BaseActuatorParams, BaseActuators};
@@ -26,18 +25,30 @@ use heavylift_control::wrench;
 use nalgebra::{Rotation3, Vector3};
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+// Counted per thread: only the test's own thread (the real-time path under test) counts, so
+// the test harness's other threads cannot make the test flaky.
+thread_local! {
+    static ALLOCS_THREAD: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count_alloc() {
+    let _ = ALLOCS_THREAD.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs_so_far() -> usize {
+    ALLOCS_THREAD.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -93,7 +104,7 @@ fn real_time_paths_do_not_allocate() {
     };
     let g = Vector3::new(0.0, 0.0, -9.81);
 
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs_so_far();
     let mut checksum = 0.0;
     for i in 0..5000 {
         let t = i as f64 * DT;
@@ -160,11 +171,11 @@ fn real_time_paths_do_not_allocate() {
         checksum +=
             p.torque + f.torque_nm + o.force_cmd_n + a.twist_endpoint.linear.x + l[0] + w.force_n;
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs_so_far();
     std::hint::black_box(checksum);
     assert_eq!(after - before, 0, "allocations in the real-time path");
     assert!(!rec.is_empty() && latch.is_faulted());
     // The counter does count: a snapshot (not real-time) allocates.
     let snap = std::hint::black_box(rec.snapshot());
-    assert!(ALLOCS.load(Ordering::SeqCst) > after && !snap.is_empty());
+    assert!(allocs_so_far() > after && !snap.is_empty());
 }

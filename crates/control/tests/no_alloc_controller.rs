@@ -9,25 +9,36 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{Rig, Q_A};
 use heavylift_control::{Joystick, Mode, OperatorInput};
 use nalgebra::Vector3;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+// Counted per thread: only the test's own thread (the real-time path under test) counts, so
+// the test harness's other threads cannot make the test flaky.
+thread_local! {
+    static ALLOCS_THREAD: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count_alloc() {
+    let _ = ALLOCS_THREAD.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs_so_far() -> usize {
+    ALLOCS_THREAD.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -115,9 +126,9 @@ fn controller_update_does_not_allocate() {
         r.activate();
         // Warm-up outside the counted region (nothing lazily allocates, but be fair).
         r.step(&OperatorInput::default());
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocs_so_far();
         exercise(&mut r);
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = allocs_so_far();
         assert_eq!(
             after - before,
             0,

@@ -1,7 +1,6 @@
 //! The model algorithms allocate nothing after `Data::new` (a counting global allocator).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use heavylift_model::{
     builtin, crba, forward_dynamics, gravity_torques, jacobians, rnea, singularity_measure, Data,
@@ -9,13 +8,25 @@ use heavylift_model::{
 use nalgebra::Vector3;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+// Counted per thread: only the test's own thread (the real-time path under test) counts, so
+// the test harness's other threads cannot make the test flaky.
+thread_local! {
+    static ALLOCS_THREAD: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count_alloc() {
+    let _ = ALLOCS_THREAD.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs_so_far() -> usize {
+    ALLOCS_THREAD.with(|c| c.get())
+}
 
 // SAFETY: forwards to the system allocator, only counting calls.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -41,7 +52,7 @@ fn algorithms_do_not_allocate() {
         let qdd = vec![0.2; n];
         let tau = vec![1.0; n];
         let g = Vector3::new(0.0, 0.0, -9.81);
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocs_so_far();
         for _ in 0..10 {
             jacobians(&model, &mut data, &q).unwrap();
             let _ = singularity_measure(&model, &mut data);
@@ -50,7 +61,7 @@ fn algorithms_do_not_allocate() {
             crba(&model, &mut data, &q).unwrap();
             forward_dynamics(&model, &mut data, &q, &qd, &tau, &g).unwrap();
         }
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = allocs_so_far();
         assert_eq!(
             after - before,
             0,

@@ -5,7 +5,6 @@
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use heavylift_sim::contact::{ContactModel, ContactParams, PayloadState};
 use heavylift_sim::environment::Environment;
@@ -16,18 +15,30 @@ use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
 struct Counting;
 
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+// Counted per thread: only the test's own thread (the real-time path under test) counts, so
+// the test harness's other threads cannot make the test flaky.
+thread_local! {
+    static ALLOCS_THREAD: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count_alloc() {
+    let _ = ALLOCS_THREAD.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs_so_far() -> usize {
+    ALLOCS_THREAD.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         System.alloc(layout)
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         System.dealloc(ptr, layout)
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         System.realloc(ptr, layout, new_size)
     }
 }
@@ -62,7 +73,7 @@ fn real_time_paths_do_not_allocate() {
     let mut rng = sensor_rng(3, 1);
     let ft = ForceTorqueModel::jr3_67m25a();
     let acc = AccelerometerModel::typical();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs_so_far();
     let mut sum = 0.0;
     let mut contacts = 0usize;
     for i in 0..2000 {
@@ -88,7 +99,7 @@ fn real_time_paths_do_not_allocate() {
         sum += f.x + a.z;
         contacts += out.contact_count;
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs_so_far();
     assert!(
         sum.is_finite() && contacts > 1000,
         "the loop did real work ({contacts})"

@@ -4,7 +4,6 @@
 //! payload's lugs in the slotted wing.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use heavylift_model::{builtin, Commands, Hardware, Measurements};
 use heavylift_sim::contact::{ContactModel, ContactParams};
@@ -15,20 +14,32 @@ use heavylift_sim::{Plant, PlantParams, ShipMotionParams};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+// Counted per thread: only the test's own thread (the real-time path under test) counts, so
+// the test harness's other threads cannot make the test flaky.
+thread_local! {
+    static ALLOCS_THREAD: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count_alloc() {
+    let _ = ALLOCS_THREAD.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs_so_far() -> usize {
+    ALLOCS_THREAD.with(|c| c.get())
+}
 
 // SAFETY: forwards to the system allocator, only counting calls.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count_alloc();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -102,7 +113,7 @@ fn step_read_write_do_not_allocate() {
         plant.step().unwrap();
         plant.read(&mut m);
     }
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs_so_far();
     let mut contacts = 0;
     for i in 0..1000 {
         cmd.motor_torque.copy_from(&hold);
@@ -113,7 +124,7 @@ fn step_read_write_do_not_allocate() {
         plant.read(&mut m);
         contacts += plant.last_contact().map(|c| c.contact_count).unwrap_or(0);
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs_so_far();
     assert!(
         contacts > 1000,
         "the lugs must be in contact ({contacts} contact-steps)"
