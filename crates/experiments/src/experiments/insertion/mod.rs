@@ -39,21 +39,44 @@
 //! `pose.offset_m` (payload axes) and turned by `pose.misalignment_deg`, solved for the
 //! joints by inverse kinematics.
 //!
+//! # Which side of the slot
+//! The thesis pushes "along the negative payload X axis" towards the slot but never fixes
+//! the sign of payload X against the roll axis (2.1.1). Here it matters: the roll axis
+//! (joint 6) lies a6 = 0.508 m on the payload's −X side at the endpoint's height, Table 11's
+//! joint 6 is soft (K_P = 1470 N·m/rad: 83 % of the ~4700 N/m vertical compliance at the
+//! lugs), and the wing friction at the lug tops (0.53 m above the roll axis) adds its moment
+//! to the contact load's when the payload slides towards −X: joint 6 yields ~9° and the
+//! tilted lugs no longer fit the slot. Sliding towards +X the two moments partly cancel.
+//! The insertions therefore start on the −X side and push towards +X; the `variants`
+//! section also runs the mirror image (`inserted.mirrored`, reported, never checked).
+//!
+//! # Contact
+//! The thesis's surface contact is *one* spring-damper of 2.7e6 N/m and 5e3 N·s/m (3.3); the
+//! plant's contact applies the parameters per sample point, and a lug's top face carries 12
+//! samples, so every lug sample has weight 1/12 (`contact_weights.lug_point_weight`): a lug
+//! pressed flat is the thesis's spring-damper, not twelve of them (12× stiffer, and 12× the
+//! damper's impact spike, which latched the jam watchdog's force limit when the lugs sprang
+//! into the slot).
+//!
 //! # Physics step
-//! `timing.physics_dt_s = 2.5e-4` (4 plant steps per 1 kHz control period). The contact is
-//! 2.7e6 N/m and 5e3 N·s/m per sample point (3.3); a lug face pressed flat on the wing has
-//! 12 points, both lugs 24 (the runs reach ~30): k ≈ 6.5e7 N/m, c ≈ 1.2e5 N·s/m on the
-//! ~300 kg the lugs see. Semi-implicit Euler is stable below min(2/ω, 2m/c) ≈ 4 ms and
-//! accurate (ω·dt ≤ 0.2) below ~0.4 ms; the joint-6 roll mode against the lugs' tangential
-//! springs is of the same order. 5e-4 s is stable but at the edge of accuracy; 2.5e-4 s
-//! keeps ω·dt ≈ 0.12 and costs ~4 µs per step of contact plus the multibody step, well
-//! inside the 30 s budget per experiment.
+//! `timing.physics_dt_s = 2.5e-4` (4 plant steps per 1 kHz control period). Both lugs
+//! pressed flat are ~5.4e6 N/m and 1e4 N·s/m (a corner on a slot wall is softer) on the
+//! ~300 kg the lugs see: ω ≈ 130 rad/s, so semi-implicit Euler is stable far below the
+//! step (min(2/ω, 2m/c) ≈ 15 ms) and ω·dt ≈ 0.03. The step is set by the unweighted
+//! contact (`lug_point_weight = 1`, 12× stiffer, ω·dt ≈ 0.12) and checked by convergence:
+//! with 5e-4, 2.5e-4 and 1.25e-4 s every event time agrees to 1 ms and every force metric
+//! to 0.5 % (impact peaks included), the spiral's areas to 0.1 %. Cost: ~0.3 s of wall time per 10 s simulated.
 //!
 //! # Success
 //! By geometry only ([`geometry`]): a lug is inserted when its top corners and its section
-//! at the wing surface lie between the slot walls and its top corners are within
-//! `success.depth_tolerance_m` of the slot bottom; the insertion time is the start of the
-//! final stretch during which both lugs are inserted.
+//! at the wing surface lie between the slot walls (within `success.wall_tolerance_m` plus
+//! the sample's contact penetration: a pressed penalty contact sinks by that much) and its
+//! top corners are within `success.depth_tolerance_m` of the slot bottom, within the wing's
+//! length. The payload is inserted once both lugs have been inserted together for
+//! `success.hold_s`; the insertion time is when that began. `inserted_at_end` reports the
+//! end of the run: an open-loop push kept against the slot wall keeps rolling the payload
+//! through the rotational admittance (the wall force acts 0.53 m above the contact sensor),
+//! which 3.3.3 notes cannot be corrected with open-loop inputs.
 
 pub mod force_impact;
 pub mod geometry;
