@@ -65,7 +65,8 @@
 //! step (min(2/ω, 2m/c) ≈ 15 ms) and ω·dt ≈ 0.03. The step is set by the unweighted
 //! contact (`lug_point_weight = 1`, 12× stiffer, ω·dt ≈ 0.12) and checked by convergence:
 //! with 5e-4, 2.5e-4 and 1.25e-4 s every event time agrees to 1 ms and every force metric
-//! to 0.5 % (impact peaks included), the spiral's areas to 0.1 %. Cost: ~0.3 s of wall time per 10 s simulated.
+//! to 0.5 % (impact peaks included), the spiral's areas to 0.1 %. Cost: ~0.3 s of wall
+//! time per 10 s simulated.
 //!
 //! # Success
 //! By geometry only ([`geometry`]): a lug is inserted when its top corners and its section
