@@ -61,8 +61,8 @@
 //! # Physics step
 //! `timing.physics_dt_s = 2.5e-4` (4 plant steps per 1 kHz control period). Both lugs
 //! pressed flat are ~5.4e6 N/m and 1e4 N·s/m (a corner on a slot wall is softer) on the
-//! ~300 kg the lugs see: ω ≈ 130 rad/s, so semi-implicit Euler is stable far below the
-//! step (min(2/ω, 2m/c) ≈ 15 ms) and ω·dt ≈ 0.03. The step is set by the unweighted
+//! ~300 kg the lugs see: ω ≈ 130 rad/s, so semi-implicit Euler's stability limit
+//! min(2/ω, 2m/c) ≈ 15 ms is far above the step and ω·dt ≈ 0.03. The step is set by the unweighted
 //! contact (`lug_point_weight = 1`, 12× stiffer, ω·dt ≈ 0.12) and checked by convergence:
 //! with 5e-4, 2.5e-4 and 1.25e-4 s every event time agrees to 1 ms and every force metric
 //! to 0.5 % (impact peaks included), the spiral's areas to 0.1 %. Cost: ~0.3 s of wall
