@@ -46,6 +46,10 @@ use crate::contact::{ContactModel, ContactOutput, PayloadState};
 use crate::error::{ConfigError, StepError as ContactStepError};
 use crate::ship::{BaseMotion, ShipMotion, ShipMotionParams};
 
+/// Force rating of the heavy-lift linear actuators, N. The thesis is silent; 150 kN holds
+/// the heavy payload (1360.78 kg) with margin at the base actuators' smallest lever arm.
+pub const LINEAR_ACTUATOR_FORCE_LIMIT_N: f64 = 150_000.0;
+
 /// How the actuators drive the joints.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
@@ -68,14 +72,19 @@ pub enum ActuationParams {
 impl ActuationParams {
     /// The heavy-lift default (lead 0.01 m, ratio 5, default base geometry).
     pub fn heavy_lift() -> Self {
-        ActuationParams::HeavyLift { screw: RollerScrewParams::default(), base: BaseActuatorParams::default() }
+        ActuationParams::HeavyLift {
+            screw: RollerScrewParams::default(),
+            base: BaseActuatorParams::default(),
+        }
     }
 
     /// Motor-shaft speed per unit actuator speed, rad/m (`2π·R_g/L`), for linear actuators.
     pub fn shaft_rad_per_m(&self) -> f64 {
         match self {
             ActuationParams::Direct => 1.0,
-            ActuationParams::HeavyLift { screw, .. } => 2.0 * std::f64::consts::PI * screw.gear_ratio / screw.lead_m,
+            ActuationParams::HeavyLift { screw, .. } => {
+                2.0 * std::f64::consts::PI * screw.gear_ratio / screw.lead_m
+            }
         }
     }
 }
@@ -221,7 +230,11 @@ impl PlantParams {
             sensors: PlantSensorParams::default(),
             rest_velocity: 1e-9,
             apply_handle_wrench: false,
-            actuator_lag_s: if heavy { vec![0.01, 0.01, 0.01, 0.0, 0.0, 0.0] } else { vec![0.0; n] },
+            actuator_lag_s: if heavy {
+                vec![0.01, 0.01, 0.01, 0.0, 0.0, 0.0]
+            } else {
+                vec![0.0; n]
+            },
         }
     }
 
@@ -257,8 +270,14 @@ impl PlantParams {
                 FrictionLaw::AdeptJoint1(AdeptJoint1Friction::table8()),
                 FrictionLaw::Coulomb(CoulombFriction { a1: 3.34 }),
                 FrictionLaw::AsymmetricCoulombViscous(AsymmetricCoulombViscous {
-                    positive: CoulombViscous { coulomb: 10.295, viscous: 289.0 },
-                    negative: CoulombViscous { coulomb: 10.295, viscous: 240.0 },
+                    positive: CoulombViscous {
+                        coulomb: 10.295,
+                        viscous: 289.0,
+                    },
+                    negative: CoulombViscous {
+                        coulomb: 10.295,
+                        viscous: 240.0,
+                    },
                 }),
                 FrictionLaw::Coulomb(CoulombFriction { a1: 0.1 }),
             ],
@@ -271,22 +290,38 @@ impl PlantParams {
     /// Check every field against `model`.
     pub fn validate(&self, model: &Model) -> Result<(), ConfigError> {
         let n = model.dof();
-        let bad = |name: &'static str, reason: String| ConfigError::InvalidParameter { name, reason };
-        if !(self.physics_dt_s.is_finite() && self.physics_dt_s > 0.0 && self.physics_dt_s <= 0.01) {
-            return Err(bad("physics_dt_s", format!("must be in (0, 0.01] s, got {}", self.physics_dt_s)));
+        let bad =
+            |name: &'static str, reason: String| ConfigError::InvalidParameter { name, reason };
+        if !(self.physics_dt_s.is_finite() && self.physics_dt_s > 0.0 && self.physics_dt_s <= 0.01)
+        {
+            return Err(bad(
+                "physics_dt_s",
+                format!("must be in (0, 0.01] s, got {}", self.physics_dt_s),
+            ));
         }
         let f = &self.friction;
         if f.laws.len() != n || f.scale.len() != n || f.drift_per_s.len() != n {
-            return Err(bad("friction", format!("laws, scale and drift_per_s need {n} entries (one per actuator)")));
+            return Err(bad(
+                "friction",
+                format!("laws, scale and drift_per_s need {n} entries (one per actuator)"),
+            ));
         }
         for l in &f.laws {
-            l.validate().map_err(|e| bad("friction.laws", e.to_string()))?;
+            l.validate()
+                .map_err(|e| bad("friction.laws", e.to_string()))?;
         }
-        if f.scale.iter().chain(&f.drift_per_s).any(|v| !v.is_finite()) || f.scale.iter().any(|v| *v < 0.0) {
-            return Err(bad("friction.scale", "scales must be finite and ≥ 0, drifts finite".into()));
+        if f.scale.iter().chain(&f.drift_per_s).any(|v| !v.is_finite())
+            || f.scale.iter().any(|v| *v < 0.0)
+        {
+            return Err(bad(
+                "friction.scale",
+                "scales must be finite and ≥ 0, drifts finite".into(),
+            ));
         }
         if !(f.static_factor.is_empty() || f.static_factor.len() == n)
-            || f.static_factor.iter().any(|v| !(v.is_finite() && *v >= 1.0))
+            || f.static_factor
+                .iter()
+                .any(|v| !(v.is_finite() && *v >= 1.0))
         {
             return Err(bad(
                 "friction.static_factor",
@@ -295,23 +330,46 @@ impl PlantParams {
         }
         if let ActuationParams::HeavyLift { screw, base } = &self.actuation {
             if n != 6 {
-                return Err(bad("actuation", "heavy-lift actuation needs a 6-joint robot".into()));
+                return Err(bad(
+                    "actuation",
+                    "heavy-lift actuation needs a 6-joint robot".into(),
+                ));
             }
-            screw.validate().map_err(|e| bad("actuation.screw", e.to_string()))?;
-            base.validate().map_err(|e| bad("actuation.base", e.to_string()))?;
+            screw
+                .validate()
+                .map_err(|e| bad("actuation.screw", e.to_string()))?;
+            base.validate()
+                .map_err(|e| bad("actuation.base", e.to_string()))?;
         }
         if let Some(s) = &self.ship {
             s.validate()?;
         }
         let s = &self.sensors;
-        if [s.encoder_resolution, s.force_noise_n, s.torque_noise_nm, s.load_cell_noise_n, s.accelerometer_noise]
-            .iter()
-            .any(|v| !(v.is_finite() && *v >= 0.0))
+        if [
+            s.encoder_resolution,
+            s.force_noise_n,
+            s.torque_noise_nm,
+            s.load_cell_noise_n,
+            s.accelerometer_noise,
+        ]
+        .iter()
+        .any(|v| !(v.is_finite() && *v >= 0.0))
         {
-            return Err(bad("sensors", "resolutions and noise levels must be finite and ≥ 0".into()));
+            return Err(bad(
+                "sensors",
+                "resolutions and noise levels must be finite and ≥ 0".into(),
+            ));
         }
-        if self.actuator_lag_s.len() != n || self.actuator_lag_s.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err(bad("actuator_lag_s", format!("needs {n} finite values ≥ 0 s")));
+        if self.actuator_lag_s.len() != n
+            || self
+                .actuator_lag_s
+                .iter()
+                .any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            return Err(bad(
+                "actuator_lag_s",
+                format!("needs {n} finite values ≥ 0 s"),
+            ));
         }
         if !(self.rest_velocity.is_finite() && self.rest_velocity >= 0.0) {
             return Err(bad("rest_velocity", "must be finite and ≥ 0".into()));
@@ -352,6 +410,10 @@ pub struct Plant {
     motor_torque: DVector<f64>,
     /// Motor torque commanded (held from the last write), N·m.
     motor_command: DVector<f64>,
+    /// Saturation of each actuator's motor torque, N·m: direct drives at their joint's
+    /// `effort_limit`; the linear actuators at [`LINEAR_ACTUATOR_FORCE_LIMIT_N`] through the
+    /// roller screw.
+    motor_torque_limit: DVector<f64>,
     brake: bool,
     handle_wrench: IoWrench,
     // scratch
@@ -390,7 +452,10 @@ pub struct Plant {
 
 impl std::fmt::Debug for Plant {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Plant").field("model", &self.model.name).field("time_s", &self.time_s).finish()
+        f.debug_struct("Plant")
+            .field("model", &self.model.name)
+            .field("time_s", &self.time_s)
+            .finish()
     }
 }
 
@@ -422,15 +487,22 @@ impl Plant {
         params.validate(&model)?;
         let n = model.dof();
         let base = match &params.actuation {
-            ActuationParams::HeavyLift { base, .. } => Some(
-                BaseActuators::new(*base)
-                    .map_err(|e| ConfigError::InvalidParameter { name: "actuation.base", reason: e.to_string() })?,
-            ),
+            ActuationParams::HeavyLift { base, .. } => Some(BaseActuators::new(*base).map_err(
+                |e| ConfigError::InvalidParameter {
+                    name: "actuation.base",
+                    reason: e.to_string(),
+                },
+            )?),
             ActuationParams::Direct => None,
         };
         let ship = params.ship.as_ref().map(ShipMotion::new).transpose()?;
-        let gravity = params.ship.as_ref().map(|s| Vector3::from(s.gravity_world)).unwrap_or(model.gravity);
-        let q0: DVector<f64> = DVector::from_iterator(n, model.joints.iter().map(|j| 0.5 * (j.lower + j.upper)));
+        let gravity = params
+            .ship
+            .as_ref()
+            .map(|s| Vector3::from(s.gravity_world))
+            .unwrap_or(model.gravity);
+        let q0: DVector<f64> =
+            DVector::from_iterator(n, model.joints.iter().map(|j| 0.5 * (j.lower + j.upper)));
         let data = Data::new(&model);
         let rng = ChaCha8Rng::seed_from_u64(params.sensors.seed);
         let mut plant = Self {
@@ -445,6 +517,15 @@ impl Plant {
             seq: 0,
             motor_torque: DVector::zeros(n),
             motor_command: DVector::zeros(n),
+            motor_torque_limit: DVector::from_fn(n, |k, _| {
+                let direct = model.joints[k].effort_limit;
+                match &params.actuation {
+                    ActuationParams::HeavyLift { .. } if k < 3 => {
+                        LINEAR_ACTUATOR_FORCE_LIMIT_N / params.actuation.shaft_rad_per_m()
+                    }
+                    _ => direct,
+                }
+            }),
             brake: false,
             handle_wrench: IoWrench::zero(),
             g_rows: DMatrix::zeros(n, n),
@@ -539,6 +620,11 @@ impl Plant {
             }
         }
         self.update_load_forces();
+    }
+
+    /// Each actuator's motor torque saturation, N·m (commands beyond it are clipped).
+    pub fn motor_torque_limits(&self) -> &[f64] {
+        self.motor_torque_limit.as_slice()
     }
 
     /// The user's wrench on the handle, handle frame (read by the handle sensor).
@@ -708,7 +794,8 @@ impl Plant {
             return Err(StepError::NonFinite);
         }
         // 1. position
-        jacobians(&self.model, &mut self.data, self.q.as_slice()).map_err(|_| StepError::NonFinite)?;
+        jacobians(&self.model, &mut self.data, self.q.as_slice())
+            .map_err(|_| StepError::NonFinite)?;
         // 2. environment (`base_motion` is kept at `time_s`: set in `new` and after each step)
         let g = self.base_motion.apparent_gravity_base;
         self.qfrc.fill(0.0);
@@ -751,7 +838,11 @@ impl Plant {
         // 3. actuation: first-order lag of each actuator (exact discretisation)
         for k in 0..n {
             let lag = self.params.actuator_lag_s[k];
-            let a = if lag > 0.0 { 1.0 - (-dt / lag).exp() } else { 1.0 };
+            let a = if lag > 0.0 {
+                1.0 - (-dt / lag).exp()
+            } else {
+                1.0
+            };
             self.motor_torque[k] += a * (self.motor_command[k] - self.motor_torque[k]);
         }
         self.fill_transmission();
@@ -765,8 +856,15 @@ impl Plant {
             }
         }
         // 4. acceleration (friction-free)
-        forward_dynamics(&self.model, &mut self.data, self.q.as_slice(), self.qd.as_slice(), self.qfrc.as_slice(), &g)
-            .map_err(|_| StepError::NonFinite)?;
+        forward_dynamics(
+            &self.model,
+            &mut self.data,
+            self.q.as_slice(),
+            self.qd.as_slice(),
+            self.qfrc.as_slice(),
+            &g,
+        )
+        .map_err(|_| StepError::NonFinite)?;
         self.qdd.copy_from(&self.data.qdd);
         // 5. friction (implicit, projected Gauss-Seidel on the element velocities)
         self.solve_friction(dt)?;
@@ -844,17 +942,32 @@ impl Plant {
             // moving, the sticking region also covers the kinetic level, so a sliding force
             // never reverses the velocity.
             let (kin, stat_pos, stat_neg) = if f.enabled {
-                let at = |velocity: f64| law.magnitude(&FrictionInput { velocity, ..input }) * scale;
+                let at =
+                    |velocity: f64| law.magnitude(&FrictionInput { velocity, ..input }) * scale;
                 let kin = at(v);
-                let (floor, pos) = if v == 0.0 { (0.0, kin) } else { (kin, at(f64::MIN_POSITIVE)) };
+                let (floor, pos) = if v == 0.0 {
+                    (0.0, kin)
+                } else {
+                    (kin, at(f64::MIN_POSITIVE))
+                };
                 let asymmetric = matches!(
                     law,
-                    FrictionLaw::MotorTorquePerSign(_) | FrictionLaw::AdeptJoint1(_) | FrictionLaw::AsymmetricCoulombViscous(_)
+                    FrictionLaw::MotorTorquePerSign(_)
+                        | FrictionLaw::AdeptJoint1(_)
+                        | FrictionLaw::AsymmetricCoulombViscous(_)
                 );
-                let neg = if asymmetric { at(-f64::MIN_POSITIVE) } else { pos };
+                let neg = if asymmetric {
+                    at(-f64::MIN_POSITIVE)
+                } else {
+                    pos
+                };
                 // At rest the breakaway is the static level (`static_factor` × the law at ±0).
                 let rest = self.params.rest_velocity.max(1e-12);
-                let stat = if v.abs() <= rest { f.static_factor.get(k).copied().unwrap_or(1.0) } else { 1.0 };
+                let stat = if v.abs() <= rest {
+                    f.static_factor.get(k).copied().unwrap_or(1.0)
+                } else {
+                    1.0
+                };
                 (kin, (stat * pos).max(floor), (stat * neg).max(floor))
             } else {
                 (0.0, 0.0, 0.0)
@@ -893,7 +1006,8 @@ impl Plant {
             let mut change = 0.0f64;
             for k in 0..n {
                 let wkk = self.delassus[(k, k)];
-                if wkk.is_nan() || wkk <= 0.0 || self.breakaway[k].max(self.breakaway_neg[k]) <= 0.0 {
+                if wkk.is_nan() || wkk <= 0.0 || self.breakaway[k].max(self.breakaway_neg[k]) <= 0.0
+                {
                     self.sticking[k] = false;
                     self.friction_force[k] = 0.0;
                     continue;
@@ -906,14 +1020,22 @@ impl Plant {
                 }
                 let v_star = self.elem_vel[k] + dt * (self.elem_acc_free[k] + others);
                 let f_stick = -v_star / (dt * wkk);
-                let limit = if v_star < 0.0 { self.breakaway_neg[k] } else { self.breakaway[k] };
+                let limit = if v_star < 0.0 {
+                    self.breakaway_neg[k]
+                } else {
+                    self.breakaway[k]
+                };
                 self.sticking[k] = f_stick.abs() <= limit;
                 let new = if self.sticking[k] {
                     f_stick
                 } else {
                     // From rest an element starts sliding at its static level in the direction
                     // it moves (the law at ±0 velocity); otherwise at the kinetic level.
-                    let kin = if self.elem_vel[k] == 0.0 { limit } else { self.kinetic[k] };
+                    let kin = if self.elem_vel[k] == 0.0 {
+                        limit
+                    } else {
+                        self.kinetic[k]
+                    };
                     -kin.max(0.0) * v_star.signum()
                 };
                 change = change.max((new - self.friction_force[k]).abs());
@@ -989,9 +1111,17 @@ impl Plant {
         }
         cholesky_solve_in_place(&self.chol, &mut self.col);
         // A positive holding force resists a motion in the negative direction.
-        let limit = |k: usize, f: f64| if f > 0.0 { self.breakaway_neg[k] } else { self.breakaway[k] };
-        let within = (0..n)
-            .all(|k| !self.sticking[k] || (self.col[k].is_finite() && self.col[k].abs() <= limit(k, self.col[k])));
+        let limit = |k: usize, f: f64| {
+            if f > 0.0 {
+                self.breakaway_neg[k]
+            } else {
+                self.breakaway[k]
+            }
+        };
+        let within = (0..n).all(|k| {
+            !self.sticking[k]
+                || (self.col[k].is_finite() && self.col[k].abs() <= limit(k, self.col[k]))
+        });
         if within {
             for k in 0..n {
                 if self.sticking[k] {
@@ -1027,7 +1157,9 @@ impl Plant {
             return 0.0;
         }
         use rand_distr::{Distribution, Normal};
-        Normal::new(0.0, sigma).map(|d| d.sample(&mut self.rng)).unwrap_or(0.0)
+        Normal::new(0.0, sigma)
+            .map(|d| d.sample(&mut self.rng))
+            .unwrap_or(0.0)
     }
 }
 
@@ -1046,7 +1178,11 @@ impl Hardware for Plant {
         m.seq = self.seq;
         let res = self.params.sensors.encoder_resolution;
         for i in 0..n.min(m.q.len()) {
-            m.q[i] = if res > 0.0 { (self.q[i] / res).round() * res } else { self.q[i] };
+            m.q[i] = if res > 0.0 {
+                (self.q[i] / res).round() * res
+            } else {
+                self.q[i]
+            };
             m.qd[i] = self.qd[i];
         }
         // load cells: force transmitted by each linear actuator, N
@@ -1057,9 +1193,14 @@ impl Hardware for Plant {
         }
         // accelerometer
         let acc_noise = self.params.sensors.accelerometer_noise;
-        let noise = Vector3::new(self.gauss(acc_noise), self.gauss(acc_noise), self.gauss(acc_noise));
+        let noise = Vector3::new(
+            self.gauss(acc_noise),
+            self.gauss(acc_noise),
+            self.gauss(acc_noise),
+        );
         m.base_specific_force = -self.base_motion.apparent_gravity_base + noise;
-        m.base_orientation = UnitQuaternion::from_rotation_matrix(&self.base_motion.rotation_world_base);
+        m.base_orientation =
+            UnitQuaternion::from_rotation_matrix(&self.base_motion.rotation_world_base);
         // payload contact sensor, endpoint frame: contact + weight + inertial (2.1.2)
         let _ = heavylift_model::forward_kinematics(&self.model, &mut self.data, self.q.as_slice());
         let e = self.data.endpoint;
@@ -1071,22 +1212,31 @@ impl Hardware for Plant {
         let g = self.base_motion.apparent_gravity_base;
         let f_grav = g * p.mass;
         let a_com = self.payload_lin_acc
-            + self.payload_ang_acc.cross(&(r_com - e.rotation * self.payload_in_endpoint.translation.vector));
+            + self
+                .payload_ang_acc
+                .cross(&(r_com - e.rotation * self.payload_in_endpoint.translation.vector));
         let f_inertial = -a_com * p.mass;
         let c = &self.contact_wrench_world;
         let f_total = f_grav + f_inertial + c.force;
         let rot_last = last.rotation.matrix();
         let i_world = rot_last * p.inertia_com * rot_last.transpose();
-        let t_total = r_com.cross(&(f_grav + f_inertial)) - i_world * self.payload_ang_acc + c.torque;
+        let t_total =
+            r_com.cross(&(f_grav + f_inertial)) - i_world * self.payload_ang_acc + c.torque;
         let rt = e.rotation.inverse();
         let fn_ = self.params.sensors.force_noise_n;
         let tn = self.params.sensors.torque_noise_nm;
         let nf = Vector3::new(self.gauss(fn_), self.gauss(fn_), self.gauss(fn_));
         let nt = Vector3::new(self.gauss(tn), self.gauss(tn), self.gauss(tn));
-        m.contact_wrench = IoWrench { force: rt * f_total + nf, torque: rt * t_total + nt };
+        m.contact_wrench = IoWrench {
+            force: rt * f_total + nf,
+            torque: rt * t_total + nt,
+        };
         let nf = Vector3::new(self.gauss(fn_), self.gauss(fn_), self.gauss(fn_));
         let nt = Vector3::new(self.gauss(tn), self.gauss(tn), self.gauss(tn));
-        m.handle_wrench = IoWrench { force: self.handle_wrench.force + nf, torque: self.handle_wrench.torque + nt };
+        m.handle_wrench = IoWrench {
+            force: self.handle_wrench.force + nf,
+            torque: self.handle_wrench.torque + nt,
+        };
     }
 
     fn write(&mut self, c: &Commands) {
@@ -1096,7 +1246,8 @@ impl Hardware for Plant {
             let v = c.motor_torque[k];
             // A non-finite command is treated as zero torque (and the brake engages).
             if v.is_finite() {
-                self.motor_command[k] = v;
+                let limit = self.motor_torque_limit[k];
+                self.motor_command[k] = v.clamp(-limit, limit);
             } else {
                 self.motor_command[k] = 0.0;
                 self.brake = true;
