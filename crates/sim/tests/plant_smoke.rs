@@ -112,7 +112,7 @@ fn motor_commands_saturate_at_the_effort_limits() {
     let mut cmd = Commands::new(&model);
     cmd.motor_torque.fill(1e9);
     plant.write(&cmd);
-    plant.step().unwrap();
+    plant.advance(0.05).unwrap(); // five actuator lags (10 ms)
     let mut m = Measurements::new(&model, 3);
     plant.read(&mut m);
     // the load cells see at most the rated force (plus friction, which opposes)
