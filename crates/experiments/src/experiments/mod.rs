@@ -2,6 +2,7 @@
 
 use crate::registry::ExperimentEntry;
 
+pub mod adept_insertion;
 pub mod adept_position;
 pub mod environment_step;
 pub mod friction_extraction;
@@ -23,4 +24,10 @@ pub static ALL: &[ExperimentEntry] = &[
     adept_position::JOINT_SINUSOIDS,
     adept_position::CARTESIAN_SQUARE,
     adept_position::FRICTION_EXTRACTION,
+    adept_insertion::HORIZONTAL_IMPACT,
+    adept_insertion::VERTICAL_IMPACT,
+    adept_insertion::CHAMFER_INSERTION,
+    adept_insertion::CORNER_SETTLING,
+    adept_insertion::SLOT_SLIDING,
+    adept_insertion::TWO_LUG_INSERTION,
 ];

@@ -1,0 +1,1396 @@
+//! The human-in-the-loop tests of 4.4.5 with the two-lug payload, k = 0.2, the user played
+//! by a script:
+//!
+//! * `adept-slot-sliding` (the slot sliding test, Figures 72-75): both lugs in a straight
+//!   slot of the mock-up's cross-section (pocket width 25.4 mm, depth 19.05 mm), the user
+//!   pushes at 30° to the slot; the wall's reaction turns the motion along the slot, the
+//!   payload slides to a stop at the slot's end, where the contact force approaches five
+//!   times the user force.
+//! * `adept-two-lug-insertion` (4.4.5.1, Figure 71): the six-step insertion an experienced
+//!   user performed into the two-pocket rail, as a scripted sequence of handle forces and a
+//!   torque ([`InsertionScript`]). Each step ends, as for the user, when the payload stops
+//!   moving the way it is pushed ("can no longer be moved") after having moved: speed below
+//!   a threshold for a dwell time, or the step's longest duration.
+//!
+//! # Why a straight slot for the sliding test
+//! The rail of the insertion (the sim's `TwoLugRailParams`) has two pockets whose Z
+//! tolerances (10.64 mm front, 34.59 mm rear, Table 5) limit the sliding to 10.6 mm; the
+//! thesis's sliding test moves the payload "down the slot" from its entrance. The sliding
+//! test therefore uses a straight slot (sim `SlottedWingParams`) with the pockets' width and
+//! depth, closed by an end stop.
+//!
+//! # Why the rear lug is longer in the insertion
+//! A SCARA cannot pitch its payload: it stays level. With both lugs of one length, the rear
+//! lug can only sink into its pocket when the front lug sinks too, so step 3 of Figure 71
+//! ("pushed sideways until the rear lug engages with its hole", the front lug still to the
+//! side of its own) is impossible on the sim's rail. The mock-up is therefore built with the
+//! rear lug `rear_lug_extra_m` (6 mm) longer than the front one: pressed down, the rear lug
+//! touches the rail first, drops 6 mm into its pocket when pushed over it and is then held
+//! there ("can only rotate slightly about the lug in the hole") while the front lug rests on
+//! the rail. Appendix F's drawings are lost; this is a reconstruction that makes the text's
+//! sequence possible, not a thesis dimension.
+//!
+//! # The scripted user
+//! Steps 2-6 (step 1, bringing the payload near, is the start pose) are constant handle
+//! forces in the rail's axes; the twist of step 5 is the only feedback the script uses
+//! beyond "it stopped": it turns toward alignment with the rail, proportionally to the yaw
+//! misalignment the user sees (`stall.twist_gain_nm_per_rad`, saturated at the step's
+//! `twist_nm`). `compare_frictionless` reruns the same script on the plant without joint
+//! friction (no feed-forward, no gravity error), to separate what the joints' stick-slip
+//! does from what the script and the geometry do.
+
+use heavylift_sim::scenes::{SlottedWingParams, TwoLugRailParams};
+use heavylift_sim::{ContactModel, ContactParams, ConvexShape, Environment, Solid};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::params::{
+    in_range, invalid, validate_contact, ControllerParams, PayloadMass, PlacementParams,
+    PlantOptions, TimingParams,
+};
+use super::rig::{run, Observation, RigSpec, RunRecord, Sample, UserCommand, UserScript};
+use super::scene::{
+    chart, max_drawdown, mean_from, over_time, payload_rig, plot, run_notes, series,
+};
+use crate::plot::{Chart, PlotSeries};
+use crate::registry::{ExperimentEntry, RunError};
+use crate::{ConfigError, ExperimentConfig, Outcome};
+
+/// The embedded TOML of `adept-slot-sliding`.
+pub const SLOT_TOML: &str = include_str!("../../../../../experiments/adept-slot-sliding.toml");
+/// The embedded TOML of `adept-two-lug-insertion`.
+pub const INSERTION_TOML: &str =
+    include_str!("../../../../../experiments/adept-two-lug-insertion.toml");
+
+/// Registry entry of `adept-slot-sliding`.
+pub const SLOT_ENTRY: ExperimentEntry = ExperimentEntry {
+    name: "adept-slot-sliding",
+    section: "4.4.5.2",
+    title: "AdeptOne: the two-lug payload pushed at 30° to its slot slides along it (k = 0.2)",
+    toml: SLOT_TOML,
+    run: run_slot,
+};
+
+/// Registry entry of `adept-two-lug-insertion`.
+pub const INSERTION_ENTRY: ExperimentEntry = ExperimentEntry {
+    name: "adept-two-lug-insertion",
+    section: "4.4.5.1",
+    title: "AdeptOne: the six-step two-lug insertion of Figure 71 by a scripted user (k = 0.2)",
+    toml: INSERTION_TOML,
+    run: run_insertion,
+};
+
+fn default_controller() -> ControllerParams {
+    ControllerParams {
+        user_admittance_m_s_n: 0.01,
+        rotational_user_admittance: 0.01,
+        force_deadband_n: 0.1,
+        force_deadband_transition_n: 0.05,
+        torque_deadband_nm: 0.01,
+        torque_deadband_transition_nm: 0.005,
+        max_linear_speed_m_s: 0.1,
+        max_angular_speed_rad_s: 0.1,
+        feedforward: true,
+        feedforward_velocity_deadband: 0.0,
+        gravity_error_j3_n: 4.285,
+        tare_at_start: true,
+    }
+}
+
+fn default_plant() -> PlantOptions {
+    PlantOptions {
+        friction: true,
+        apply_handle_wrench: false,
+        force_noise_n: 0.0,
+        torque_noise_nm: 0.0,
+    }
+}
+
+/// The two-lug payload of Table 16 (payload 2, the robot file's mass properties) mounted with
+/// its body axis `mount_offset_m` below the contact sensor.
+fn default_mass() -> PayloadMass {
+    PayloadMass {
+        mass_kg: 2.83,
+        com_below_sensor_m: 0.035,
+        axial_inertia_kg_m2: 0.16036,
+        lateral_inertia_kg_m2: 0.1,
+        mount_offset_m: 0.035,
+        lumped_points: 0,
+    }
+}
+
+fn default_two_lug() -> TwoLugRailParams {
+    TwoLugRailParams {
+        include_body: false,
+        ..TwoLugRailParams::default()
+    }
+}
+
+fn default_placement() -> PlacementParams {
+    PlacementParams {
+        endpoint_start_m: [0.45, 0.30, 0.74],
+        yaw_start_rad: 0.0,
+        q_guess: vec![0.0, 1.5, 0.01, 0.0],
+    }
+}
+
+fn lug_geometry(p: &TwoLugRailParams) -> Result<heavylift_sim::PayloadGeometry, RunError> {
+    p.build_payload()
+        .map_err(|e| invalid("two_lug", e.to_string()).into())
+}
+
+/// The mock-up with its rear lug `rear_extra` longer than the front one (lugs along +Y,
+/// front lug at +Z; primitive 0 front, 1 rear; body not sampled). See the module doc.
+fn lug_geometry_stepped(
+    p: &TwoLugRailParams,
+    rear_extra: f64,
+) -> Result<heavylift_sim::PayloadGeometry, RunError> {
+    use heavylift_sim::payload::BoxFaces;
+    p.validate()
+        .map_err(|e| invalid("two_lug", e.to_string()))?;
+    let mut g = heavylift_sim::PayloadGeometry::new();
+    for (label, z, h) in [
+        ("front-lug", 0.5 * p.lug_spacing_m, p.lug_height_m),
+        (
+            "rear-lug",
+            -0.5 * p.lug_spacing_m,
+            p.lug_height_m + rear_extra,
+        ),
+    ] {
+        g.add_box(
+            label,
+            Vector3::new(0.5 * p.lug_width_m, 0.5 * h, 0.5 * p.lug_length_m),
+            Isometry3::translation(0.0, p.body_radius_m + 0.5 * h, z),
+            BoxFaces::ALL_BUT_NEG_Y,
+            &p.lug_sampling,
+        )
+        .map_err(|e| invalid("two_lug", e.to_string()))?;
+    }
+    Ok(g)
+}
+
+/// Lug tip centres (front, rear) in the payload frame, the rear lug `rear_extra` longer.
+fn lug_tips(p: &TwoLugRailParams, rear_extra: f64) -> [Point3<f64>; 2] {
+    let y = p.lug_top_y();
+    let z = 0.5 * p.lug_spacing_m;
+    [Point3::new(0.0, y, z), Point3::new(0.0, y + rear_extra, -z)]
+}
+
+// ---------------------------------------------------------------------------------------
+// adept-slot-sliding
+// ---------------------------------------------------------------------------------------
+
+/// The straight slot and the push.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlotScene {
+    /// The slotted bar (sim `SlottedWingParams`: `chord_m` its width, `length_m` its
+    /// length, the slot `slot_width_m` wide and `slot_depth_m` deep, no chamfer).
+    pub slot: SlottedWingParams,
+    /// Depth of the lug tips below the slot's top surface at the start, m. Range
+    /// (0, slot depth). Default 0.01 (in the slot, clear of its bottom).
+    pub lug_depth_m: f64,
+    /// Distance from the rear lug's back face to the slot's open end at the start, m. Range
+    /// [0, 0.2]. Default 0.01 ("positioned at the entrance of the slot").
+    pub entrance_margin_m: f64,
+    /// Free travel until the front lug meets the end stop, m. Range (0, 0.5]. Default 0.12.
+    pub travel_m: f64,
+    /// Angle of the user's push from the slot axis, deg. Range [0, 89]. Default 30
+    /// (Figure 73: "approximately a 30° angle to the slot").
+    pub push_angle_deg: f64,
+    /// User force magnitude, N. Range (0, 50]. Default 5 (thesis silent).
+    pub force_n: f64,
+}
+
+/// Metric settings and pass limits of the slot sliding.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlotChecks {
+    /// Progress along the slot is monotonic when, until the front lug first touches the end
+    /// stop, it never falls back by more than this, m. Range [0, 0.01]. Default 5e-4.
+    pub monotonic_tolerance_m: f64,
+    /// The steady ratio is the mean over the last `steady_window_s`, s. Default 1.
+    pub steady_window_s: f64,
+    /// Largest accepted |ratio − 1/k| / (1/k) at the end stop, %. Range (0, 100]. Default 5.
+    pub ratio_tolerance_pct: f64,
+    /// The front lug reaches the stop when within this of it, m. Range (0, 0.01]. Default
+    /// 1e-3.
+    pub stop_tolerance_m: f64,
+}
+
+/// Every parameter of `adept-slot-sliding`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlotParams {
+    /// Seed of the sensor noise (inert while the noise levels are 0). Default 1.
+    pub seed: u64,
+    /// Robot file. Default `adept-one`.
+    pub robot: String,
+    /// Contact gain `k_contact`, (0, 1]. Default 0.2 (4.4.5.2).
+    pub contact_gain: f64,
+    /// Timing.
+    pub timing: TimingParams,
+    /// Controller settings.
+    pub controller: ControllerParams,
+    /// Plant options.
+    pub plant: PlantOptions,
+    /// Payload mass properties and mounting.
+    pub payload: PayloadMass,
+    /// The two-lug mock-up (its payload geometry; the rail fields are unused here).
+    pub two_lug: TwoLugRailParams,
+    /// Penalty contact.
+    pub contact: ContactParams,
+    /// Start pose of the arm.
+    pub placement: PlacementParams,
+    /// Slot and push.
+    pub scene: SlotScene,
+    /// Metric settings and limits.
+    pub checks: SlotChecks,
+}
+
+impl Default for SlotParams {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            robot: "adept-one".into(),
+            contact_gain: 0.2,
+            timing: TimingParams {
+                physics_dt_s: 1e-4,
+                control_period_s: 0.005,
+                settle_s: 0.6,
+                duration_s: 12.0,
+            },
+            controller: default_controller(),
+            plant: default_plant(),
+            payload: default_mass(),
+            two_lug: default_two_lug(),
+            contact: ContactParams::adept_two_lug(),
+            placement: PlacementParams {
+                endpoint_start_m: [0.45, 0.15, 0.74],
+                ..default_placement()
+            },
+            scene: SlotScene {
+                slot: SlottedWingParams {
+                    chord_m: 0.0762,
+                    length_m: 1.2,
+                    thickness_m: 0.0381,
+                    slot_width_m: 0.0254,
+                    slot_depth_m: 0.01905,
+                    rear_chamfer_m: 0.0,
+                    rear_chamfer_center_z_m: 0.0,
+                    rear_chamfer_length_m: 0.01,
+                },
+                lug_depth_m: 0.01,
+                entrance_margin_m: 0.01,
+                travel_m: 0.12,
+                push_angle_deg: 30.0,
+                force_n: 5.0,
+            },
+            checks: SlotChecks {
+                monotonic_tolerance_m: 5e-4,
+                steady_window_s: 1.0,
+                ratio_tolerance_pct: 5.0,
+                stop_tolerance_m: 1e-3,
+            },
+        }
+    }
+}
+
+impl SlotParams {
+    /// Checks every field that does not need the robot.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        in_range("contact_gain", self.contact_gain, 1e-3, 1.0)?;
+        self.timing.validate()?;
+        self.controller.validate()?;
+        self.plant.validate()?;
+        self.payload.validate()?;
+        self.two_lug
+            .validate()
+            .map_err(|e| invalid("two_lug", e.to_string()))?;
+        validate_contact(&self.contact)?;
+        let s = &self.scene;
+        s.slot
+            .validate()
+            .map_err(|e| invalid("scene.slot", e.to_string()))?;
+        if s.slot.slot_width_m <= self.two_lug.lug_width_m {
+            return Err(invalid(
+                "scene.slot.slot_width_m",
+                "must exceed the lug width two_lug.lug_width_m",
+            ));
+        }
+        in_range(
+            "scene.lug_depth_m",
+            s.lug_depth_m,
+            1e-6,
+            s.slot.slot_depth_m - 1e-6,
+        )?;
+        in_range("scene.entrance_margin_m", s.entrance_margin_m, 0.0, 0.2)?;
+        in_range("scene.travel_m", s.travel_m, 1e-6, 0.5)?;
+        let needed = self.two_lug.lug_spacing_m
+            + self.two_lug.lug_length_m
+            + s.entrance_margin_m
+            + s.travel_m;
+        if needed > s.slot.length_m {
+            return Err(invalid(
+                "scene.slot.length_m",
+                format!("must be at least {needed} m (payload, margin and travel)"),
+            ));
+        }
+        in_range("scene.push_angle_deg", s.push_angle_deg, 0.0, 89.0)?;
+        in_range("scene.force_n", s.force_n, 1e-6, 50.0)?;
+        let c = &self.checks;
+        in_range(
+            "checks.monotonic_tolerance_m",
+            c.monotonic_tolerance_m,
+            0.0,
+            0.01,
+        )?;
+        in_range(
+            "checks.steady_window_s",
+            c.steady_window_s,
+            1e-3,
+            self.timing.duration_s - self.timing.settle_s,
+        )?;
+        in_range(
+            "checks.ratio_tolerance_pct",
+            c.ratio_tolerance_pct,
+            1e-9,
+            100.0,
+        )?;
+        in_range("checks.stop_tolerance_m", c.stop_tolerance_m, 1e-9, 0.01)
+    }
+}
+
+/// A constant push in the base frame after `start_s`.
+struct Push {
+    start_s: f64,
+    force: Vector3<f64>,
+}
+
+impl UserScript for Push {
+    fn command(&mut self, obs: &Observation) -> UserCommand {
+        UserCommand {
+            force: if obs.t >= self.start_s {
+                self.force
+            } else {
+                Vector3::zeros()
+            },
+            torque: Vector3::zeros(),
+        }
+    }
+}
+
+/// Runs `adept-slot-sliding`.
+pub fn run_slot(config: &ExperimentConfig) -> Result<Outcome, RunError> {
+    let p: SlotParams = config.typed()?;
+    p.validate()?;
+    let base = heavylift_model::load(&p.robot).map_err(|e| invalid("robot", e.to_string()))?;
+    let s = &p.scene;
+    let mut geometry = lug_geometry(&p.two_lug)?;
+    // Main contact: the lugs' side faces against the slot wall (payload X).
+    let probe = payload_rig(
+        &base,
+        &p.payload,
+        &p.placement,
+        &mut geometry.clone(),
+        &Vector3::x(),
+    )?;
+    let side = probe.payload_start.rotation * Vector3::x();
+    let rig = payload_rig(&base, &p.payload, &p.placement, &mut geometry, &side)?;
+    // Payload pose in the slot's mating frame: centred across, lug tips `lug_depth` down,
+    // rear lug `entrance_margin` inside the open end at z = −length/2.
+    let half = 0.5 * p.two_lug.lug_spacing_m;
+    let hl = 0.5 * p.two_lug.lug_length_m;
+    let z0 = -0.5 * s.slot.length_m + s.entrance_margin_m + hl + half;
+    let payload_in_mating = Isometry3::translation(0.0, s.lug_depth_m - p.two_lug.lug_top_y(), z0);
+    let mating = rig.payload_start * payload_in_mating.inverse();
+    let stop_z = z0 + half + hl + s.travel_m;
+    let bar = s
+        .slot
+        .build(mating)
+        .map_err(|e| invalid("scene.slot", e.to_string()))?;
+    let stop = Solid::new(
+        "slot-end-stop",
+        ConvexShape::cuboid(
+            0.5 * s.slot.slot_width_m + 0.002,
+            0.5 * s.slot.slot_depth_m + 0.005,
+            0.01,
+        ),
+        Isometry3::translation(0.0, 0.5 * s.slot.slot_depth_m - 0.005, stop_z + 0.01),
+        mating,
+    );
+    let contact = ContactModel::new(Environment::new().with(bar).with(stop), geometry, p.contact)
+        .map_err(|e| invalid("contact", e.to_string()))?;
+    let along = mating.rotation * Vector3::z();
+    let across = mating.rotation * Vector3::x();
+    let a = s.push_angle_deg.to_radians();
+    let f_user = (along * a.cos() + across * a.sin()) * s.force_n;
+    let mut script = Push {
+        start_s: p.timing.settle_s,
+        force: f_user,
+    };
+    let rec = run(
+        RigSpec {
+            model: rig.model,
+            plant: p.plant,
+            seed: p.seed,
+            contact,
+            payload_in_endpoint: rig.payload_in_endpoint,
+            q0: rig.q0,
+            controller: p.controller,
+            contact_gain: p.contact_gain,
+            timing: p.timing,
+            record_physics: false,
+        },
+        &mut script,
+        (0.0, 1.0),
+    )?;
+    let m_inv = mating.inverse();
+    let pos = |x: &Sample| (m_inv * x.payload_world).translation.vector;
+    let z: Vec<f64> = rec.samples.iter().map(|x| pos(x).z - z0).collect();
+    let slide = z.last().copied().unwrap_or(f64::NAN);
+    // Progress down the slot: up to the first touch of the end stop (afterwards the position
+    // only reflects how hard the lug presses into the stop).
+    let n_slide = rec
+        .samples
+        .iter()
+        .position(|x| x.contacts_per_solid[1] > 0)
+        .unwrap_or(z.len());
+    let drawdown = max_drawdown(&z[..n_slide]);
+    let drawdown_all = max_drawdown(&z);
+    let monotonic = drawdown <= p.checks.monotonic_tolerance_m;
+    let end = p.timing.duration_s;
+    let win = p.checks.steady_window_s;
+    let steady = mean_from(&rec, end - win, |x| x.contact_force.norm());
+    let ratio = steady / s.force_n;
+    let expected = 1.0 / p.contact_gain;
+    let reached = (s.travel_m - slide).abs() <= p.checks.stop_tolerance_m
+        && rec
+            .samples
+            .last()
+            .map(|x| x.contacts_per_solid[1] > 0)
+            .unwrap_or(false);
+    let stop_time = rec
+        .samples
+        .iter()
+        .find(|x| x.contacts_per_solid[1] > 0)
+        .map(|x| x.t - p.timing.settle_s)
+        .unwrap_or(f64::NAN);
+    // Mean sliding speed and the force ratio while sliding (before the stop).
+    let sliding: Vec<&Sample> = rec
+        .samples
+        .iter()
+        .filter(|x| {
+            x.t > p.timing.settle_s && x.contacts_per_solid[1] == 0 && x.contacts_per_solid[0] > 0
+        })
+        .collect();
+    let sliding_ratio = if sliding.is_empty() {
+        f64::NAN
+    } else {
+        sliding.iter().map(|x| x.contact_force.norm()).sum::<f64>()
+            / sliding.len() as f64
+            / s.force_n
+    };
+    let mut out = Outcome::new("adept-slot-sliding");
+    out.metric("slide_distance_m", slide);
+    out.metric("free_travel_m", s.travel_m);
+    out.flag("reached_end", reached);
+    out.metric("end_contact_time_s", stop_time);
+    out.metric("mean_slide_speed_m_s", slide / stop_time.max(1e-9));
+    out.metric("steady_force_ratio", ratio);
+    out.metric("expected_force_ratio", expected);
+    out.metric(
+        "force_ratio_error_pct",
+        100.0 * (ratio - expected).abs() / expected,
+    );
+    out.metric("sliding_force_ratio", sliding_ratio);
+    out.flag("progress_monotonic", monotonic);
+    out.metric("max_setback_m", drawdown);
+    out.metric("max_setback_incl_stop_m", drawdown_all);
+    out.metric(
+        "final_yaw_error_rad",
+        rec.samples
+            .last()
+            .map(|x| (m_inv * x.payload_world).rotation.scaled_axis().norm())
+            .unwrap_or(f64::NAN),
+    );
+    out.metric("lumped_points", rig.lumped_points as f64);
+    out.metric("wall_time_s", rec.wall_s);
+    out.check_flag("progress_monotonic", true);
+    out.check_flag("reached_end", true);
+    out.check("force_ratio_error_pct", "<", p.checks.ratio_tolerance_pct);
+    out.notes.extend(run_notes("slot", &rec));
+    out.notes.push(format!(
+        "steady_force_ratio: mean |contact force| over the last {win} s (payload at the end \
+         stop) / user force; sliding_force_ratio: the same while sliding (the wall reaction \
+         to the 30° push's cross component plus friction, below 1/k)"
+    ));
+    slot_outputs(&mut out, &rec, &mating, z0, &p);
+    crate::progress::report(1.0);
+    Ok(out)
+}
+
+fn slot_outputs(
+    out: &mut Outcome,
+    rec: &RunRecord,
+    mating: &Isometry3<f64>,
+    z0: f64,
+    p: &SlotParams,
+) {
+    let m_inv = mating.inverse();
+    let xy = |v: &Vector3<f64>| (v.x, v.y);
+    let actual: Vec<(f64, f64)> = rec.samples.iter().map(|s| xy(&s.endpoint)).collect();
+    let desired: Vec<(f64, f64)> = rec.samples.iter().map(|s| xy(&s.desired)).collect();
+    let sampled: Vec<(f64, f64)> = rec
+        .samples
+        .iter()
+        .filter(|s| {
+            let f = s.t.fract();
+            f < 0.5 * p.timing.control_period_s || f > 1.0 - 0.5 * p.timing.control_period_s
+        })
+        .map(|s| xy(&s.endpoint))
+        .collect();
+    let w = 0.5 * p.scene.slot.slot_width_m;
+    let half = 0.5 * p.two_lug.lug_spacing_m;
+    // Slot walls and end stop (top view), through the payload's path.
+    let e0 = rec.samples.first().map(|s| s.endpoint).unwrap_or_default();
+    let ax = mating.rotation * Vector3::z();
+    let cr = mating.rotation * Vector3::x();
+    let centre0 = mating.translation.vector + ax * z0;
+    let off = e0 - centre0;
+    let line = |c: f64, z1: f64, z2: f64| {
+        vec![
+            xy(&(centre0 + off + cr * c + ax * z1)),
+            xy(&(centre0 + off + cr * c + ax * z2)),
+        ]
+    };
+    let stop = half + 0.5 * p.two_lug.lug_length_m + p.scene.travel_m - half;
+    let top = Chart {
+        title: "Fig73: slot sliding, top view (endpoint; slot walls drawn through it)".into(),
+        x_label: "endpoint x, base (m)".into(),
+        y_label: "endpoint y, base (m)".into(),
+        series: vec![
+            PlotSeries::line("actual trajectory", actual),
+            PlotSeries::line("desired trajectory (FK of q_des)", desired),
+            PlotSeries::points("1 Hz sampled position", sampled),
+            PlotSeries::line("slot wall (+x side)", line(w, -0.05, stop)),
+            PlotSeries::line("slot wall (−x side)", line(-w, -0.05, stop)),
+        ],
+        equal_aspect: true,
+        ..Default::default()
+    };
+    let forces = chart(
+        "Fig74: user and contact force magnitudes, slot sliding",
+        "time (s)",
+        "force (N)",
+        vec![
+            PlotSeries::line("user force", over_time(rec, |s| s.user.force.norm())),
+            PlotSeries::line("contact force", over_time(rec, |s| s.contact_force.norm())),
+        ],
+        vec![(
+            format!("{} × user force", 1.0 / p.contact_gain),
+            p.scene.force_n / p.contact_gain,
+        )],
+    );
+    let progress = chart(
+        "Fig75: position of the payload along the slot",
+        "time (s)",
+        "distance along the slot (m)",
+        vec![PlotSeries::line(
+            "payload",
+            over_time(rec, |s| (m_inv * s.payload_world).translation.vector.z - z0),
+        )],
+        vec![("end stop".into(), p.scene.travel_m)],
+    );
+    out.plots.push(plot(
+        "fig73_top_view.svg",
+        "Figure 73: top view of the slot sliding",
+        &top,
+    ));
+    out.plots.push(plot(
+        "fig74_forces.svg",
+        "Figure 74: user and contact force magnitudes",
+        &forces,
+    ));
+    out.plots.push(plot(
+        "fig75_progress.svg",
+        "Figure 75: steady progress along the slot",
+        &progress,
+    ));
+    let m = m_inv;
+    out.series.push(series(
+        "slot_sliding",
+        rec,
+        &[
+            "payload_along_slot_m",
+            "payload_across_slot_m",
+            "contacts_slot",
+            "contacts_end_stop",
+        ],
+        move |_, s| {
+            let v = (m * s.payload_world).translation.vector;
+            vec![
+                v.z - z0,
+                v.x,
+                s.contacts_per_solid[0] as f64,
+                s.contacts_per_solid[1] as f64,
+            ]
+        },
+    ));
+}
+
+// ---------------------------------------------------------------------------------------
+// adept-two-lug-insertion
+// ---------------------------------------------------------------------------------------
+
+/// Start pose of the payload relative to the rail (mating frame: x across, y down, z
+/// forward).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InsertionStart {
+    /// Rear lug's offset across the rail from its pocket's centre, m. Range [-0.03, 0.03].
+    /// Default 0.004 (beside its pocket: the lug overhangs the lip and rests on the rail).
+    pub rear_lug_offset_m: f64,
+    /// Front lug's offset across the rail, m. Range [-0.03, 0.03]. Default 0.012: the payload
+    /// is yawed by asin((0.012 − 0.004)/0.68) = 0.67°, so after step 3 the front lug is
+    /// "slightly to the side of its hole".
+    pub front_lug_offset_m: f64,
+    /// Height of the lug tips above the rail's top surface, m. Range (0, 0.1]. Default 0.01
+    /// ("within a few centimeters").
+    pub height_m: f64,
+    /// Offset along the rail from the fully-forward position (negative = back), m. Range
+    /// [−rear Z tolerance, 0]. Default −0.02: the rear lug is over its (34.6 mm) pocket, the
+    /// front lug behind the fully-forward position.
+    pub along_m: f64,
+}
+
+/// One step of the scripted user: the handle wrench held during the step and when the step
+/// ends.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepParams {
+    /// Handle force during the step, mating axes (x across toward +x, y down, z forward), N.
+    /// Each in [-50, 50].
+    pub force_mating_n: [f64; 3],
+    /// Magnitude of the handle torque about the vertical, N·m. It turns the payload toward
+    /// alignment with the rail (the user knows where the holes are): its sign follows the
+    /// observed yaw error. Range [0, 5].
+    pub twist_nm: f64,
+    /// The step ends when the payload's speed along the step's watched direction stays below
+    /// `stall_speed` for `dwell_s` (after `min_s`), or at `max_s`.
+    pub watch: Watch,
+    /// The step cannot end on a stall before the payload has moved this far the way it is
+    /// pushed since the step began (m; rad for `twist`): the user tells a payload held by
+    /// joint friction ("does not move yet") from one held by the environment ("can no
+    /// longer be moved") by having seen it move. Range [0, 0.1].
+    pub min_travel: f64,
+    /// Shortest step, s. Range [0, 30].
+    pub min_s: f64,
+    /// Longest step, s. Range (min_s, 60].
+    pub max_s: f64,
+}
+
+/// What the scripted user watches to end a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Watch {
+    /// The payload's speed along the step's force (m/s, against `stall_speed_m_s`).
+    Force,
+    /// The payload's yaw rate (rad/s, against `stall_rate_rad_s`).
+    Twist,
+    /// Nothing: the step lasts `max_s` (the final hold).
+    Time,
+}
+
+/// The script's stall detection.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StallParams {
+    /// Speed below which the payload "does not move", m/s. Range (0, 0.05]. Default 0.002.
+    pub stall_speed_m_s: f64,
+    /// Yaw rate below which it "does not turn", rad/s. Range (0, 0.1]. Default 0.002.
+    pub stall_rate_rad_s: f64,
+    /// How long the user waits before moving on, s (a human's reaction time). Range
+    /// [0, 5]. Default 0.3.
+    pub dwell_s: f64,
+    /// How hard the user twists per radian of yaw misalignment he sees, N·m/rad (the
+    /// twist is this times the yaw error, saturated at the step's `twist_nm`). Range
+    /// (0, 1e4]. Default 100.
+    pub twist_gain_nm_per_rad: f64,
+}
+
+/// The scripted user of Figure 71: steps 2-6 (step 1, bringing the payload near, is the
+/// start pose), each a constant handle wrench held until the payload stops moving the way it
+/// is pushed, then a final hold.
+#[derive(Clone, Debug)]
+pub struct InsertionScript {
+    steps: Vec<StepParams>,
+    stall: StallParams,
+    /// Base ← mating rotation.
+    mating: UnitQuaternion<f64>,
+    /// Endpoint yaw (base) at which the payload is aligned with the rail, rad.
+    aligned_yaw: f64,
+    start_s: f64,
+    step: usize,
+    step_start: f64,
+    step_origin: (Vector3<f64>, f64),
+    still_since: Option<f64>,
+    /// Start time of each step (NaN until reached).
+    pub starts: Vec<f64>,
+}
+
+impl InsertionScript {
+    fn new(
+        steps: Vec<StepParams>,
+        stall: StallParams,
+        mating: UnitQuaternion<f64>,
+        aligned_yaw: f64,
+        start_s: f64,
+    ) -> Self {
+        let n = steps.len();
+        Self {
+            steps,
+            stall,
+            mating,
+            aligned_yaw,
+            start_s,
+            step: 0,
+            step_start: start_s,
+            step_origin: (Vector3::zeros(), 0.0),
+            still_since: None,
+            starts: vec![f64::NAN; n],
+        }
+    }
+}
+
+#[cfg(test)]
+impl InsertionScript {
+    /// A script in base-aligned rail axes (rail y = base −z) for the unit tests.
+    pub(crate) fn for_test(steps: Vec<StepParams>, stall: StallParams, start_s: f64) -> Self {
+        let mating =
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
+        Self::new(steps, stall, mating, 0.0, start_s)
+    }
+}
+
+impl UserScript for InsertionScript {
+    fn command(&mut self, obs: &Observation) -> UserCommand {
+        if obs.t < self.start_s || self.step >= self.steps.len() {
+            return UserCommand::default();
+        }
+        if self.starts[self.step].is_nan() {
+            self.starts[self.step] = obs.t;
+            self.step_start = obs.t;
+            self.step_origin = (obs.endpoint, obs.yaw);
+        }
+        let s = self.steps[self.step];
+        let f_base = self.mating * Vector3::from(s.force_mating_n);
+        // Mating +y is base −z: a positive twist turns the front (mating +z) toward −x, a
+        // rotation about mating −y, i.e. about base +z.
+        // The twist turns the payload toward alignment with the rail: about base +z when the
+        // observed endpoint yaw is below the aligned one.
+        let yaw_error = wrap_angle(self.aligned_yaw - obs.yaw);
+        let torque = Vector3::new(
+            0.0,
+            0.0,
+            (self.stall.twist_gain_nm_per_rad * yaw_error).clamp(-s.twist_nm, s.twist_nm),
+        );
+        let elapsed = obs.t - self.step_start;
+        let (moving, travelled) = match s.watch {
+            Watch::Force => {
+                let n = f_base.norm();
+                if n == 0.0 {
+                    (true, 0.0)
+                } else {
+                    let d = f_base / n;
+                    (
+                        obs.velocity.dot(&d).abs() > self.stall.stall_speed_m_s,
+                        (obs.endpoint - self.step_origin.0).dot(&d),
+                    )
+                }
+            }
+            Watch::Twist => (
+                obs.yaw_rate.abs() > self.stall.stall_rate_rad_s,
+                (obs.yaw - self.step_origin.1).abs(),
+            ),
+            Watch::Time => (true, 0.0),
+        };
+        let moving = moving || travelled < s.min_travel;
+        if moving || elapsed < s.min_s {
+            self.still_since = None;
+        } else if self.still_since.is_none() {
+            self.still_since = Some(obs.t);
+        }
+        let stalled = self
+            .still_since
+            .map(|t0| obs.t - t0 >= self.stall.dwell_s)
+            .unwrap_or(false);
+        if (stalled || elapsed >= s.max_s) && self.step + 1 < self.steps.len() {
+            self.step += 1;
+            self.still_since = None;
+            self.starts[self.step] = obs.t;
+            self.step_start = obs.t;
+            self.step_origin = (obs.endpoint, obs.yaw);
+        }
+        UserCommand {
+            force: f_base,
+            torque,
+        }
+    }
+    fn phase(&self) -> usize {
+        self.step + 2
+    }
+}
+
+fn wrap_angle(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// Geometric success of the insertion.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InsertionSuccess {
+    /// A lug is down when its tip is within this of its pocket's bottom, m. Range
+    /// (0, pocket depth). Default 0.001.
+    pub depth_tolerance_m: f64,
+    /// ... and its centre line within the half X clearance plus this of the pocket centre,
+    /// m. Range [0, 0.005]. Default 3e-4 (penalty-contact overlap).
+    pub lateral_tolerance_m: f64,
+    /// The payload is fully forward when within this of the pockets' front walls, m. Range
+    /// (0, 0.02]. Default 0.002.
+    pub forward_tolerance_m: f64,
+    /// A lug has engaged its pocket (`*_lug_engaged_time_s`) once its tip is this far below
+    /// the rail surface within the clearance, m. Range (0, pocket depth). Default 0.003
+    /// (past the 2 mm rear chamfer).
+    pub engage_depth_m: f64,
+}
+
+/// Pass limits of the insertion.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InsertionChecks {
+    /// Longest accepted insertion time, s. Range (0, 60]. Default 30 (the experienced user
+    /// without visual feedback: 20-30 s; with it 10 s on average, 6 s best).
+    pub max_insertion_time_s: f64,
+}
+
+/// Every parameter of `adept-two-lug-insertion`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InsertionParams {
+    /// Seed of the sensor noise (inert while the noise levels are 0). Default 1.
+    pub seed: u64,
+    /// Robot file. Default `adept-one`.
+    pub robot: String,
+    /// Contact gain `k_contact`, (0, 1]. Default 0.2 (4.4.5.1).
+    pub contact_gain: f64,
+    /// Timing.
+    pub timing: TimingParams,
+    /// Controller settings.
+    pub controller: ControllerParams,
+    /// Plant options.
+    pub plant: PlantOptions,
+    /// Payload mass properties and mounting.
+    pub payload: PayloadMass,
+    /// The mock-up and its rail (the sim's `TwoLugRailParams`; `include_body` unused).
+    pub two_lug: TwoLugRailParams,
+    /// How much longer the rear lug is than the front one, m. Range [0, pocket depth).
+    /// Default 0.006 (see the module doc: on the SCARA the payload stays level, so the rear
+    /// lug can enter its hole first only if it reaches lower).
+    pub rear_lug_extra_m: f64,
+    /// Penalty contact.
+    pub contact: ContactParams,
+    /// Start pose of the arm.
+    pub placement: PlacementParams,
+    /// Start of the payload relative to the rail.
+    pub start: InsertionStart,
+    /// Stall detection of the scripted user.
+    pub stall: StallParams,
+    /// Steps 2-6 of Figure 71 and the final hold.
+    pub steps: Vec<StepParams>,
+    /// Also run the script on the plant without joint friction (metrics suffixed
+    /// `.frictionless`, no checks). Default true.
+    pub compare_frictionless: bool,
+    /// Success.
+    pub success: InsertionSuccess,
+    /// Pass limits.
+    pub checks: InsertionChecks,
+}
+
+fn step(
+    force: [f64; 3],
+    twist: f64,
+    watch: Watch,
+    min_travel: f64,
+    min_s: f64,
+    max_s: f64,
+) -> StepParams {
+    StepParams {
+        force_mating_n: force,
+        twist_nm: twist,
+        watch,
+        min_travel,
+        min_s,
+        max_s,
+    }
+}
+
+impl Default for InsertionParams {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            robot: "adept-one".into(),
+            contact_gain: 0.2,
+            timing: TimingParams {
+                physics_dt_s: 1e-4,
+                control_period_s: 0.005,
+                settle_s: 0.6,
+                duration_s: 20.0,
+            },
+            controller: default_controller(),
+            plant: default_plant(),
+            payload: default_mass(),
+            two_lug: default_two_lug(),
+            rear_lug_extra_m: 0.006,
+            contact: ContactParams::adept_two_lug(),
+            placement: default_placement(),
+            start: InsertionStart {
+                rear_lug_offset_m: 0.004,
+                front_lug_offset_m: 0.012,
+                height_m: 0.01,
+                along_m: -0.02,
+            },
+            stall: StallParams {
+                stall_speed_m_s: 0.002,
+                stall_rate_rad_s: 0.002,
+                dwell_s: 0.3,
+                twist_gain_nm_per_rad: 100.0,
+            },
+            steps: vec![
+                step([0.0, 2.0, 0.0], 0.0, Watch::Force, 0.005, 0.4, 6.0),
+                step([-1.5, 2.0, 0.0], 0.0, Watch::Force, 0.002, 0.4, 6.0),
+                step([0.0, 2.0, 2.0], 0.0, Watch::Force, 0.005, 0.4, 6.0),
+                step([0.0, 0.3, 0.3], 3.0, Watch::Twist, 0.005, 0.4, 8.0),
+                step([0.0, 2.0, 2.0], 0.0, Watch::Force, 0.0, 0.4, 6.0),
+                step([0.0, 2.0, 1.0], 0.0, Watch::Time, 0.0, 0.0, 30.0),
+            ],
+            compare_frictionless: true,
+            success: InsertionSuccess {
+                depth_tolerance_m: 0.001,
+                lateral_tolerance_m: 3e-4,
+                forward_tolerance_m: 0.002,
+                engage_depth_m: 0.003,
+            },
+            checks: InsertionChecks {
+                max_insertion_time_s: 30.0,
+            },
+        }
+    }
+}
+
+impl InsertionParams {
+    /// Checks every field that does not need the robot.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        in_range("contact_gain", self.contact_gain, 1e-3, 1.0)?;
+        self.timing.validate()?;
+        self.controller.validate()?;
+        self.plant.validate()?;
+        self.payload.validate()?;
+        self.two_lug
+            .validate()
+            .map_err(|e| invalid("two_lug", e.to_string()))?;
+        in_range(
+            "rear_lug_extra_m",
+            self.rear_lug_extra_m,
+            0.0,
+            self.two_lug.pocket_depth_m - 1e-6,
+        )?;
+        validate_contact(&self.contact)?;
+        let s = &self.start;
+        in_range("start.rear_lug_offset_m", s.rear_lug_offset_m, -0.03, 0.03)?;
+        in_range(
+            "start.front_lug_offset_m",
+            s.front_lug_offset_m,
+            -0.03,
+            0.03,
+        )?;
+        in_range("start.height_m", s.height_m, 1e-6, 0.1)?;
+        in_range(
+            "start.along_m",
+            s.along_m,
+            -self.two_lug.rear_z_tolerance_m,
+            0.0,
+        )?;
+        let st = &self.stall;
+        in_range("stall.stall_speed_m_s", st.stall_speed_m_s, 1e-9, 0.05)?;
+        in_range("stall.stall_rate_rad_s", st.stall_rate_rad_s, 1e-9, 0.1)?;
+        in_range("stall.dwell_s", st.dwell_s, 0.0, 5.0)?;
+        in_range(
+            "stall.twist_gain_nm_per_rad",
+            st.twist_gain_nm_per_rad,
+            1e-9,
+            1e4,
+        )?;
+        if self.steps.is_empty() || self.steps.len() > 16 {
+            return Err(invalid("steps", "needs 1..=16 steps"));
+        }
+        for (i, k) in self.steps.iter().enumerate() {
+            for (j, f) in k.force_mating_n.iter().enumerate() {
+                in_range(&format!("steps[{i}].force_mating_n[{j}]"), *f, -50.0, 50.0)?;
+            }
+            in_range(&format!("steps[{i}].twist_nm"), k.twist_nm, 0.0, 5.0)?;
+            in_range(&format!("steps[{i}].min_travel"), k.min_travel, 0.0, 0.1)?;
+            in_range(&format!("steps[{i}].min_s"), k.min_s, 0.0, 30.0)?;
+            if !(k.max_s.is_finite() && k.max_s > k.min_s && k.max_s <= 60.0) {
+                return Err(invalid(
+                    &format!("steps[{i}].max_s"),
+                    format!("{} is outside (min_s, 60]", k.max_s),
+                ));
+            }
+        }
+        let sc = &self.success;
+        in_range(
+            "success.depth_tolerance_m",
+            sc.depth_tolerance_m,
+            1e-6,
+            self.two_lug.pocket_depth_m,
+        )?;
+        in_range(
+            "success.lateral_tolerance_m",
+            sc.lateral_tolerance_m,
+            0.0,
+            0.005,
+        )?;
+        in_range(
+            "success.forward_tolerance_m",
+            sc.forward_tolerance_m,
+            1e-6,
+            0.02,
+        )?;
+        in_range(
+            "checks.max_insertion_time_s",
+            self.checks.max_insertion_time_s,
+            1e-6,
+            60.0,
+        )
+    }
+}
+
+/// Per-lug state in the rail's mating frame at one sample.
+#[derive(Clone, Copy, Debug)]
+struct LugState {
+    /// Tip depth below the rail surface, m.
+    depth: f64,
+    /// Across offset from the pocket centre line, m.
+    across: f64,
+}
+
+/// One insertion run and what its metrics need.
+struct InsertionRun {
+    rec: RunRecord,
+    starts: Vec<f64>,
+    mating: Isometry3<f64>,
+    tips: [Point3<f64>; 2],
+    yaw0: f64,
+    lumped: usize,
+}
+
+fn insert_once(
+    p: &InsertionParams,
+    base: &heavylift_model::Model,
+    plant: PlantOptions,
+    controller: ControllerParams,
+    progress: (f64, f64),
+) -> Result<InsertionRun, RunError> {
+    let extra = p.rear_lug_extra_m;
+    let mut geometry = lug_geometry_stepped(&p.two_lug, extra)?;
+    let probe = payload_rig(
+        base,
+        &p.payload,
+        &p.placement,
+        &mut geometry.clone(),
+        &Vector3::x(),
+    )?;
+    let side = probe.payload_start.rotation * Vector3::x();
+    let rig = payload_rig(base, &p.payload, &p.placement, &mut geometry, &side)?;
+    let s = &p.start;
+    let spacing = p.two_lug.lug_spacing_m;
+    let yaw0 = ((s.front_lug_offset_m - s.rear_lug_offset_m) / spacing).asin();
+    let x0 = 0.5 * (s.front_lug_offset_m + s.rear_lug_offset_m);
+    // Payload in the rail frame: x0 across, the rear (longer) lug `height` above the surface,
+    // `along` from fully forward, yawed about the (downward) mating y by yaw0.
+    let payload_in_mating = Isometry3::from_parts(
+        Translation3::new(x0, -p.two_lug.lug_top_y() - extra - s.height_m, s.along_m),
+        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), yaw0),
+    );
+    let mating = rig.payload_start * payload_in_mating.inverse();
+    let rail = p
+        .two_lug
+        .build_rail(mating)
+        .map_err(|e| invalid("two_lug", e.to_string()))?;
+    let contact = ContactModel::new(Environment::new().with(rail), geometry, p.contact)
+        .map_err(|e| invalid("contact", e.to_string()))?;
+    // The payload is aligned with the rail at the start yaw turned back by yaw0: the mating
+    // y axis is base −z, so the payload's rotation by yaw0 about it is −yaw0 about base z.
+    let aligned_yaw = p.placement.yaw_start_rad + yaw0;
+    let mut script = InsertionScript::new(
+        p.steps.clone(),
+        p.stall,
+        mating.rotation,
+        aligned_yaw,
+        p.timing.settle_s,
+    );
+    let rec = run(
+        RigSpec {
+            model: rig.model,
+            plant,
+            seed: p.seed,
+            contact,
+            payload_in_endpoint: rig.payload_in_endpoint,
+            q0: rig.q0,
+            controller,
+            contact_gain: p.contact_gain,
+            timing: p.timing,
+            record_physics: false,
+        },
+        &mut script,
+        progress,
+    )?;
+    Ok(InsertionRun {
+        rec,
+        starts: script.starts,
+        mating,
+        tips: lug_tips(&p.two_lug, extra),
+        yaw0,
+        lumped: rig.lumped_points,
+    })
+}
+
+/// The lug states of a sample in the rail frame.
+fn lug_states(r: &InsertionRun, x: &Sample) -> [LugState; 2] {
+    let pm = r.mating.inverse() * x.payload_world;
+    r.tips.map(|t| {
+        let v = pm * t;
+        LugState {
+            depth: v.y,
+            across: v.x,
+        }
+    })
+}
+
+/// Records the metrics of one insertion run under `suffix` (`""` or `".frictionless"`).
+fn insertion_metrics(out: &mut Outcome, suffix: &str, r: &InsertionRun, p: &InsertionParams) {
+    let rec = &r.rec;
+    let m_inv = r.mating.inverse();
+    let sc = p.success;
+    let half_clear = 0.5 * p.two_lug.x_clearance_m;
+    // A lug is in its pocket when its centre line is within the clearance and its tip is
+    // below the rail surface by at least half the pocket depth; the payload is down when the
+    // (longer) rear lug is at its pocket's bottom.
+    let lug_in = |l: &LugState| {
+        l.depth >= 0.5 * p.two_lug.pocket_depth_m
+            && l.across.abs() <= half_clear + sc.lateral_tolerance_m
+    };
+    let down = |l: &[LugState; 2]| l[1].depth >= p.two_lug.pocket_depth_m - sc.depth_tolerance_m;
+    let forward = |x: &Sample| (m_inv * x.payload_world).translation.vector.z;
+    let inserted_at = |x: &Sample| {
+        let l = lug_states(r, x);
+        lug_in(&l[0]) && lug_in(&l[1]) && down(&l) && forward(x) >= -sc.forward_tolerance_m
+    };
+    let flags: Vec<bool> = rec.samples.iter().map(inserted_at).collect();
+    let inserted = flags.last().copied().unwrap_or(false);
+    let t_ins = if inserted {
+        let i = flags.iter().rposition(|f| !f).map(|i| i + 1).unwrap_or(0);
+        rec.samples[i].t - p.timing.settle_s
+    } else {
+        f64::NAN
+    };
+    // A lug has engaged its pocket once its centre line is within the clearance and its tip
+    // more than `engage_depth_m` below the rail surface.
+    let first_in = |k: usize| {
+        rec.samples
+            .iter()
+            .find(|x| {
+                let l = lug_states(r, x)[k];
+                l.depth >= sc.engage_depth_m
+                    && l.across.abs() <= half_clear + sc.lateral_tolerance_m
+            })
+            .map(|x| x.t - p.timing.settle_s)
+            .unwrap_or(f64::NAN)
+    };
+    out.flag(format!("inserted{suffix}"), inserted);
+    out.metric(format!("insertion_time_s{suffix}"), t_ins);
+    out.metric(format!("rear_lug_engaged_time_s{suffix}"), first_in(1));
+    out.metric(format!("front_lug_engaged_time_s{suffix}"), first_in(0));
+    for (i, t) in r.starts.iter().enumerate() {
+        out.metric(
+            format!("step_start_s.step{}{suffix}", i + 2),
+            t - p.timing.settle_s,
+        );
+    }
+    if let Some(x) = rec.samples.last() {
+        let l = lug_states(r, x);
+        out.metric(format!("final_depth_m.front{suffix}"), l[0].depth);
+        out.metric(format!("final_depth_m.rear{suffix}"), l[1].depth);
+        out.metric(format!("final_across_m.front{suffix}"), l[0].across);
+        out.metric(format!("final_across_m.rear{suffix}"), l[1].across);
+        out.metric(format!("final_forward_m{suffix}"), forward(x));
+    }
+    out.metric(
+        format!("max_contact_force_n{suffix}"),
+        rec.samples
+            .iter()
+            .map(|x| x.contact_force.norm())
+            .fold(0.0, f64::max),
+    );
+    out.metric(format!("wall_time_s{suffix}"), rec.wall_s);
+}
+
+/// Runs `adept-two-lug-insertion`.
+pub fn run_insertion(config: &ExperimentConfig) -> Result<Outcome, RunError> {
+    let p: InsertionParams = config.typed()?;
+    p.validate()?;
+    let base = heavylift_model::load(&p.robot).map_err(|e| invalid("robot", e.to_string()))?;
+    let share = if p.compare_frictionless { 0.5 } else { 1.0 };
+    let r = insert_once(&p, &base, p.plant, p.controller, (0.0, share))?;
+    let mut out = Outcome::new("adept-two-lug-insertion");
+    insertion_metrics(&mut out, "", &r, &p);
+    out.metric("initial_yaw_rad", r.yaw0);
+    out.metric("lumped_points", r.lumped as f64);
+    out.check_flag("inserted", true);
+    out.check("insertion_time_s", "<", p.checks.max_insertion_time_s);
+    out.notes.extend(run_notes("insertion", &r.rec));
+    if p.compare_frictionless {
+        let plant = PlantOptions {
+            friction: false,
+            ..p.plant
+        };
+        let controller = ControllerParams {
+            feedforward: false,
+            gravity_error_j3_n: 0.0,
+            ..p.controller
+        };
+        let f = insert_once(&p, &base, plant, controller, (0.5, 0.5))?;
+        insertion_metrics(&mut out, ".frictionless", &f, &p);
+        out.notes.push(
+            "`.frictionless` metrics: the same script on the plant without joint friction (no \
+             feed-forward, no gravity error): separates what the joints' stick-slip does from \
+             what the script and the geometry do"
+                .into(),
+        );
+    }
+    let sc = p.success;
+    out.notes.push(format!(
+        "inserted: both lugs in their pockets (centre lines within the {} mm half clearance + \
+         {} mm, tips below half the pocket depth), the rear lug within {} mm of its pocket's \
+         bottom and the payload within {} mm of fully forward; insertion_time_s from the \
+         user's first push to the start of the final inserted stretch",
+        0.5e3 * p.two_lug.x_clearance_m,
+        1e3 * sc.lateral_tolerance_m,
+        1e3 * sc.depth_tolerance_m,
+        1e3 * sc.forward_tolerance_m
+    ));
+    insertion_outputs(&mut out, &r, &p);
+    crate::progress::report(1.0);
+    Ok(out)
+}
+
+fn insertion_outputs(out: &mut Outcome, r: &InsertionRun, p: &InsertionParams) {
+    let rec = &r.rec;
+    let m_inv = r.mating.inverse();
+    let lugs = |x: &Sample| lug_states(r, x);
+    let depth = chart(
+        "Fig71: lug tip depths below the rail surface",
+        "time (s)",
+        "depth (m)",
+        vec![
+            PlotSeries::line("front lug", over_time(rec, |s| lugs(s)[0].depth)),
+            PlotSeries::line("rear lug", over_time(rec, |s| lugs(s)[1].depth)),
+            PlotSeries::line(
+                "user step (÷1000)",
+                over_time(rec, |s| s.phase as f64 / 1000.0),
+            ),
+        ],
+        vec![("pocket bottom".into(), p.two_lug.pocket_depth_m)],
+    );
+    let across = chart(
+        "Fig71: lug offsets across the rail from the pocket centre lines",
+        "time (s)",
+        "offset (m)",
+        vec![
+            PlotSeries::line("front lug", over_time(rec, |s| lugs(s)[0].across)),
+            PlotSeries::line("rear lug", over_time(rec, |s| lugs(s)[1].across)),
+            PlotSeries::line(
+                "payload along the rail",
+                over_time(rec, |s| (m_inv * s.payload_world).translation.vector.z),
+            ),
+        ],
+        vec![
+            ("+ half clearance".into(), 0.5 * p.two_lug.x_clearance_m),
+            ("− half clearance".into(), -0.5 * p.two_lug.x_clearance_m),
+        ],
+    );
+    let forces = chart(
+        "Fig71: user and contact forces",
+        "time (s)",
+        "force (N), torque (N·m)",
+        vec![
+            PlotSeries::line("|user force|", over_time(rec, |s| s.user.force.norm())),
+            PlotSeries::line("user twist", over_time(rec, |s| s.user.torque.z)),
+            PlotSeries::line(
+                "|contact force|",
+                over_time(rec, |s| s.contact_force.norm()),
+            ),
+        ],
+        vec![],
+    );
+    out.plots.push(plot(
+        "fig71_depths.svg",
+        "Figure 71: the rear lug drops in at step 3, the front lug at step 5",
+        &depth,
+    ));
+    out.plots.push(plot(
+        "fig71_offsets.svg",
+        "Figure 71: lateral alignment and forward travel",
+        &across,
+    ));
+    out.plots.push(plot(
+        "fig71_forces.svg",
+        "Figure 71: the scripted user's wrench and the contact force",
+        &forces,
+    ));
+    let m = m_inv;
+    let rows: Vec<Vec<f64>> = rec
+        .samples
+        .iter()
+        .map(|s| {
+            let l = lugs(s);
+            let pm = m * s.payload_world;
+            vec![
+                l[0].depth,
+                l[1].depth,
+                l[0].across,
+                l[1].across,
+                pm.translation.vector.z,
+                pm.rotation.scaled_axis().y,
+                s.contacts_per_primitive[0] as f64,
+                s.contacts_per_primitive[1] as f64,
+            ]
+        })
+        .collect();
+    out.series.push(series(
+        "two_lug_insertion",
+        rec,
+        &[
+            "front_lug_depth_m",
+            "rear_lug_depth_m",
+            "front_lug_across_m",
+            "rear_lug_across_m",
+            "payload_forward_m",
+            "payload_yaw_about_rail_y_rad",
+            "contacts_front_lug",
+            "contacts_rear_lug",
+        ],
+        |i, _| rows.get(i).cloned().unwrap_or_default(),
+    ));
+}
