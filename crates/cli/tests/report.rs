@@ -13,15 +13,25 @@ fn fast_experiments() -> Vec<String> {
     let out = Command::new(bin()).arg("list").output().expect("list runs");
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    let names: Vec<String> = text.lines().filter_map(|l| l.split_whitespace().next()).map(String::from).collect();
+    let names: Vec<String> = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .map(String::from)
+        .collect();
     assert!(!names.is_empty(), "no experiments registered");
-    names.into_iter().filter(|n| n.starts_with("plant-")).collect()
+    names
+        .into_iter()
+        .filter(|n| n.starts_with("plant-"))
+        .collect()
 }
 
 #[test]
 fn report_writes_page_summary_and_folders() {
     let only = fast_experiments();
-    assert!(!only.is_empty(), "the plant experiments are the fast ones this test uses");
+    assert!(
+        !only.is_empty(),
+        "the plant experiments are the fast ones this test uses"
+    );
     let dir = std::env::temp_dir().join(format!("heavylift-report-test-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let status = Command::new(bin())
@@ -30,24 +40,58 @@ fn report_writes_page_summary_and_folders() {
         .status()
         .expect("report runs");
     // 0 (all passed) or 1 (a check failed) — both mean every experiment ran.
-    assert!(matches!(status.code(), Some(0) | Some(1)), "exit {status:?}");
+    assert!(
+        matches!(status.code(), Some(0) | Some(1)),
+        "exit {status:?}"
+    );
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert!(html.trim_end().ends_with("</html>"));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     for name in &only {
-        assert!(html.contains(&format!("<section id=\"{name}\"")), "{name} section");
-        assert!(summary["experiments"][name]["metrics"].is_object(), "{name} in summary.json");
+        assert!(
+            html.contains(&format!("<section id=\"{name}\"")),
+            "{name} section"
+        );
+        assert!(
+            summary["experiments"][name]["metrics"].is_object(),
+            "{name} in summary.json"
+        );
         let folder = dir.join(name);
         assert!(folder.join("result.json").exists() && folder.join("config.toml").exists());
-        let svgs = std::fs::read_dir(&folder).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "svg")).count();
-        let section = html.split(&format!("<section id=\"{name}\"")).nth(1).unwrap().split("</section>").next().unwrap();
-        assert_eq!(section.matches("<svg").count(), svgs, "{name}: every plot is inline");
+        let svgs = std::fs::read_dir(&folder)
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .path()
+                    .extension()
+                    .is_some_and(|x| x == "svg")
+            })
+            .count();
+        let section = html
+            .split(&format!("<section id=\"{name}\""))
+            .nth(1)
+            .unwrap()
+            .split("</section>")
+            .next()
+            .unwrap();
+        assert_eq!(
+            section.matches("<svg").count(),
+            svgs,
+            "{name}: every plot is inline"
+        );
     }
     assert!(summary["git_revision"].is_string() || summary["git_revision"].is_null());
     // A second run replaces the first.
-    let status = Command::new(bin()).args(["report", "--only", &only[0], "--out"]).arg(&dir).status().unwrap();
+    let status = Command::new(bin())
+        .args(["report", "--only", &only[0], "--out"])
+        .arg(&dir)
+        .status()
+        .unwrap();
     assert!(matches!(status.code(), Some(0) | Some(1)));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["experiments"].as_object().unwrap().len(), 1);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -60,16 +104,36 @@ fn assert_complete_or_absent(dir: &Path) {
         }
         let text = std::fs::read_to_string(&entry).unwrap_or_default();
         match entry.extension().and_then(|e| e.to_str()) {
-            Some("json") => assert!(serde_json::from_str::<serde_json::Value>(&text).is_ok(), "{} truncated", entry.display()),
-            Some("svg") => assert!(text.trim_end().ends_with("</svg>"), "{} truncated", entry.display()),
-            Some("html") => assert!(text.trim_end().ends_with("</html>"), "{} truncated", entry.display()),
+            Some("json") => assert!(
+                serde_json::from_str::<serde_json::Value>(&text).is_ok(),
+                "{} truncated",
+                entry.display()
+            ),
+            Some("svg") => assert!(
+                text.trim_end().ends_with("</svg>"),
+                "{} truncated",
+                entry.display()
+            ),
+            Some("html") => assert!(
+                text.trim_end().ends_with("</html>"),
+                "{} truncated",
+                entry.display()
+            ),
             Some("csv") => {
                 let mut lines = text.lines();
                 let cols = lines.next().map(|h| h.split(',').count()).unwrap_or(0);
                 assert!(text.ends_with('\n'), "{} truncated", entry.display());
-                assert!(lines.all(|l| l.split(',').count() == cols), "{} ragged", entry.display());
+                assert!(
+                    lines.all(|l| l.split(',').count() == cols),
+                    "{} ragged",
+                    entry.display()
+                );
             }
-            Some("toml") => assert!(text.parse::<toml::Table>().is_ok(), "{} truncated", entry.display()),
+            Some("toml") => assert!(
+                text.parse::<toml::Table>().is_ok(),
+                "{} truncated",
+                entry.display()
+            ),
             _ => {}
         }
     }
@@ -95,7 +159,11 @@ fn killing_the_report_leaves_no_truncated_file() {
     let dir = std::env::temp_dir().join(format!("heavylift-report-kill-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     for delay_ms in [300u64, 1500] {
-        let mut child = Command::new(bin()).args(["report", "--jobs", "2", "--out"]).arg(&dir).spawn().expect("report starts");
+        let mut child = Command::new(bin())
+            .args(["report", "--jobs", "2", "--out"])
+            .arg(&dir)
+            .spawn()
+            .expect("report starts");
         std::thread::sleep(Duration::from_millis(delay_ms));
         let _ = child.kill();
         let _ = child.wait();

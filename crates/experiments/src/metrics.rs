@@ -57,12 +57,18 @@ pub fn mean(v: &[f64]) -> f64 {
 
 /// Maximum of finite values (NaN when none).
 pub fn max(v: &[f64]) -> f64 {
-    v.iter().copied().filter(|x| x.is_finite()).fold(f64::NAN, f64::max)
+    v.iter()
+        .copied()
+        .filter(|x| x.is_finite())
+        .fold(f64::NAN, f64::max)
 }
 
 /// Minimum of finite values (NaN when none).
 pub fn min(v: &[f64]) -> f64 {
-    v.iter().copied().filter(|x| x.is_finite()).fold(f64::NAN, f64::min)
+    v.iter()
+        .copied()
+        .filter(|x| x.is_finite())
+        .fold(f64::NAN, f64::min)
 }
 
 /// Root mean square of finite values.
@@ -117,7 +123,12 @@ pub fn covered_area(pts: &[(f64, f64)], radius: f64, cell: f64) -> f64 {
     if pts.is_empty() || radius <= 0.0 || cell <= 0.0 {
         return 0.0;
     }
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &(x, y) in pts {
         x0 = x0.min(x);
         x1 = x1.max(x);
@@ -175,9 +186,12 @@ mod tests {
     #[test]
     fn tracking_error_ignores_lag() {
         // Actual follows a straight desired path with a lag of 5 samples and a 1 cm offset.
-        let desired: Vec<Vector3<f64>> = (0..100).map(|i| Vector3::new(i as f64 * 0.01, 0.0, 0.0)).collect();
-        let actual: Vec<Vector3<f64>> =
-            (0..100).map(|i| Vector3::new((i as f64 - 5.0).max(0.0) * 0.01, 0.01, 0.0)).collect();
+        let desired: Vec<Vector3<f64>> = (0..100)
+            .map(|i| Vector3::new(i as f64 * 0.01, 0.0, 0.0))
+            .collect();
+        let actual: Vec<Vector3<f64>> = (0..100)
+            .map(|i| Vector3::new((i as f64 - 5.0).max(0.0) * 0.01, 0.01, 0.0))
+            .collect();
         let e = perpendicular_tracking_error(&actual, &desired, 50, 5);
         assert!(e.iter().all(|v| (v - 0.01).abs() < 1e-12), "{e:?}");
     }

@@ -102,8 +102,11 @@ fn preset_torques_reach_the_load_cells_before_the_first_step() {
 fn motor_commands_saturate_at_the_effort_limits() {
     let model = builtin("heavy-lift-light").unwrap();
     let params = PlantParams::for_model(&model);
-    let mut plant = Plant::new(model.clone(), params, None, nalgebra::Isometry3::identity()).unwrap();
-    plant.set_state(&[0.0, -1.2, 1.1, 0.8, 0.5, 0.3], &[0.0; 6]).unwrap();
+    let mut plant =
+        Plant::new(model.clone(), params, None, nalgebra::Isometry3::identity()).unwrap();
+    plant
+        .set_state(&[0.0, -1.2, 1.1, 0.8, 0.5, 0.3], &[0.0; 6])
+        .unwrap();
     let limits = plant.motor_torque_limits().to_vec();
     assert_eq!(limits[5], model.joints[5].effort_limit);
     // 150 kN through 2π·5/0.01 rad/m: ≈ 47.7 N·m at the motor
@@ -117,6 +120,13 @@ fn motor_commands_saturate_at_the_effort_limits() {
     plant.read(&mut m);
     // the load cells see at most the rated force (plus friction, which opposes)
     let rated = heavylift_sim::plant::LINEAR_ACTUATOR_FORCE_LIMIT_N;
-    assert!(m.load_cell_force.iter().all(|f| f.abs() <= rated + 1e-6), "{:?}", m.load_cell_force);
-    assert!(m.load_cell_force.iter().any(|f| f.abs() > 0.5 * rated), "saturated, not zero");
+    assert!(
+        m.load_cell_force.iter().all(|f| f.abs() <= rated + 1e-6),
+        "{:?}",
+        m.load_cell_force
+    );
+    assert!(
+        m.load_cell_force.iter().any(|f| f.abs() > 0.5 * rated),
+        "saturated, not zero"
+    );
 }

@@ -11,7 +11,8 @@
 //! * Vertical: a 5 N weight hung on the handle (read by the handle sensor *and* acting on
 //!   the arm, `plant.apply_handle_wrench`), k = 0.2, onto a rigid plate.
 //!
-//! Metrics use the plant's true contact force of the object on the peg, projected on the
+//! Times (`impact_time_s`) are counted from the push (`timing.settle_s`). Metrics use the
+//! plant's true contact force of the object on the peg, projected on the
 //! push direction (reversed, so pressing is positive), sampled at the 200 Hz control rate
 //! like the thesis's JR3 data; `bounces_physics` and `impact_peak_force_n` use every
 //! physics step.
@@ -421,7 +422,7 @@ fn impact_metrics(
     out.metric(format!("oscillation_index{suffix}"), osc);
     out.metric(format!("peak_contact_force_n{suffix}"), peak);
     out.metric(format!("impact_peak_force_n{suffix}"), peak_phys);
-    out.metric(format!("impact_time_s{suffix}"), impact);
+    out.metric(format!("impact_time_s{suffix}"), impact - timing.settle_s);
     out.metric(format!("impact_speed_m_s{suffix}"), speed);
     out.metric(format!("settling_time_s{suffix}"), settle);
     out.metric(format!("post_contact_travel_m{suffix}"), travel);

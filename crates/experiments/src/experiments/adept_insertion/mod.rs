@@ -336,7 +336,8 @@ mod tests {
             "{}",
             m("steady_contact_force_n.k1")
         );
-        assert!(m("impact_time_s.k1") > 0.6 && m("impact_time_s.k1") < 1.5);
+        // From the push (at settle_s): 3 cm at 0.1 m/s behind the 1 Hz loops.
+        assert!(m("impact_time_s.k1") > 0.3 && m("impact_time_s.k1") < 1.0);
         assert!((m("impact_speed_m_s.k1") - 0.1).abs() < 0.01);
         assert!(
             out.notes.iter().all(|n| !n.contains("fault")),
