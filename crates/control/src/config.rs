@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::admittance::AdmittanceParams;
 use crate::base_actuators::BaseActuatorParams;
 use crate::contact_estimate::ContactEstimatorParams;
-use crate::deadband::WrenchDeadbandParams;
+use crate::deadband::{DeadbandParams, WrenchDeadbandParams};
 use crate::faults::{EncoderJumpParams, StaleParams};
 use crate::friction_observer::FrictionObserverParams;
 use crate::mode::MAX_JOINTS;
@@ -445,6 +445,16 @@ impl ControllerConfig {
     ///   speed limits 1, 1, 0.2, 2 (thesis silent), admittance 0.01 m/(s·N) (Figure 82)
     ///   and 0.01 rad/(s·N·m) (rotational value not given; chosen), `k_U` = 1.
     pub fn adept_one() -> Self {
+        const ADEPT_DEADBAND: WrenchDeadbandParams = WrenchDeadbandParams {
+            force: DeadbandParams {
+                width: 0.1,
+                transition: 0.02,
+            },
+            torque: DeadbandParams {
+                width: 0.01,
+                transition: 0.002,
+            },
+        };
         let speed = [1.0, 1.0, 0.2, 2.0];
         let ff = [
             Some(FeedForward::new(
@@ -492,6 +502,11 @@ impl ControllerConfig {
                 user_gain: 1.0,
                 ..AdmittanceParams::default()
             },
+            // 4.4.1: "a small dead zone" on both JR3 sensors (50 lbf range). The full-scale
+            // 3 N band would swallow a third of the Adept's 10 N pushes; 0.1 N / 0.01 N·m sits
+            // above the sensors' noise and far below the forces of chapter 4.
+            handle_deadband: ADEPT_DEADBAND,
+            contact_deadband: ADEPT_DEADBAND,
             ..heavy_lift(PidParams::LIGHT_PAYLOAD)
         }
     }
