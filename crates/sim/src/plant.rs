@@ -34,7 +34,7 @@
 use heavylift_control::base_actuators::{BaseActuatorParams, BaseActuators};
 use heavylift_control::torque_loop::RollerScrewParams;
 use heavylift_model::friction::{FrictionInput, FrictionLaw};
-use heavylift_model::io::{Commands, Hardware, Measurements, Wrench as IoWrench};
+use heavylift_model::io::{Commands, Hardware, Measurements, Wrench};
 use heavylift_model::linalg::{cholesky_into, cholesky_solve_in_place};
 use heavylift_model::{forward_dynamics, jacobians, Data, Model};
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
@@ -415,7 +415,7 @@ pub struct Plant {
     /// roller screw.
     motor_torque_limit: DVector<f64>,
     brake: bool,
-    handle_wrench: IoWrench,
+    handle_wrench: Wrench,
     // scratch
     g_rows: DMatrix<f64>,
     a_cols: DMatrix<f64>,
@@ -441,7 +441,7 @@ pub struct Plant {
     // outputs of the last step
     base_motion: BaseMotion,
     last_contact: Option<ContactOutput>,
-    contact_wrench_world: crate::wrench::Wrench,
+    contact_wrench_world: Wrench,
     payload_lin_vel_prev: Vector3<f64>,
     payload_ang_vel_prev: Vector3<f64>,
     payload_lin_acc: Vector3<f64>,
@@ -527,7 +527,7 @@ impl Plant {
                 }
             }),
             brake: false,
-            handle_wrench: IoWrench::zero(),
+            handle_wrench: Wrench::zero(),
             g_rows: DMatrix::zeros(n, n),
             a_cols: DMatrix::zeros(n, n),
             delassus: DMatrix::zeros(n, n),
@@ -547,7 +547,7 @@ impl Plant {
             polish: DMatrix::zeros(n, n),
             base_motion: BaseMotion::at_rest(0.0, gravity),
             last_contact: None,
-            contact_wrench_world: crate::wrench::Wrench::zero(),
+            contact_wrench_world: Wrench::zero(),
             payload_lin_vel_prev: Vector3::zeros(),
             payload_ang_vel_prev: Vector3::zeros(),
             payload_lin_acc: Vector3::zeros(),
@@ -628,8 +628,8 @@ impl Plant {
     }
 
     /// The user's wrench on the handle, handle frame (read by the handle sensor).
-    pub fn set_handle_wrench(&mut self, w: IoWrench) {
-        self.handle_wrench = if w.is_finite() { w } else { IoWrench::zero() };
+    pub fn set_handle_wrench(&mut self, w: Wrench) {
+        self.handle_wrench = if w.is_finite() { w } else { Wrench::zero() };
     }
 
     /// Time, s.
@@ -816,7 +816,7 @@ impl Plant {
             self.contact_wrench_world = out.wrench_world;
             self.last_contact = Some(out);
         } else {
-            self.contact_wrench_world = crate::wrench::Wrench::zero();
+            self.contact_wrench_world = Wrench::zero();
         }
         let mut ext = self.contact_wrench_world;
         if self.params.apply_handle_wrench {
@@ -919,7 +919,6 @@ impl Plant {
             self.friction_force.fill(0.0);
         }
         // Element velocities, free accelerations, friction levels.
-        let shaft = self.params.actuation.shaft_rad_per_m();
         for k in 0..n {
             let (mut v, mut a) = (0.0, 0.0);
             for c in 0..n {
@@ -978,7 +977,6 @@ impl Plant {
             self.breakaway[k] = stat_pos + big;
             self.breakaway_neg[k] = stat_neg + big;
         }
-        let _ = shaft;
         // A = M⁻¹ Gᵀ, W = G A.
         if !cholesky_into(&self.data.mass_matrix, &mut self.chol) {
             return Err(StepError::SingularMassMatrix);
@@ -1227,13 +1225,13 @@ impl Hardware for Plant {
         let tn = self.params.sensors.torque_noise_nm;
         let nf = Vector3::new(self.gauss(fn_), self.gauss(fn_), self.gauss(fn_));
         let nt = Vector3::new(self.gauss(tn), self.gauss(tn), self.gauss(tn));
-        m.contact_wrench = IoWrench {
+        m.contact_wrench = Wrench {
             force: rt * f_total + nf,
             torque: rt * t_total + nt,
         };
         let nf = Vector3::new(self.gauss(fn_), self.gauss(fn_), self.gauss(fn_));
         let nt = Vector3::new(self.gauss(tn), self.gauss(tn), self.gauss(tn));
-        m.handle_wrench = IoWrench {
+        m.handle_wrench = Wrench {
             force: self.handle_wrench.force + nf,
             torque: self.handle_wrench.torque + nt,
         };
