@@ -60,8 +60,6 @@ pub struct Data {
     pub(crate) chol: DMatrix<f64>,
     /// Task Jacobian scratch (scaled), n × n.
     pub(crate) task: DMatrix<f64>,
-    /// Vector scratch, n.
-    pub(crate) tmp: DVector<f64>,
 }
 
 impl Data {
@@ -91,7 +89,6 @@ impl Data {
             comp_i: vec![nalgebra::Matrix3::zeros(); n],
             chol: DMatrix::zeros(n, n),
             task: DMatrix::zeros(n, n),
-            tmp: DVector::zeros(n),
         }
     }
 }

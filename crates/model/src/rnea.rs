@@ -121,7 +121,6 @@ pub fn gravity_torques(
 ) -> Result<(), DimensionError> {
     let n = model.dof();
     forward_kinematics(model, data, q)?;
-    data.tmp.fill(0.0);
     // Reuse RNEA with zero velocity and acceleration.
     let zeros = [0.0; 16];
     if n > zeros.len() {
