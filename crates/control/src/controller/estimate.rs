@@ -1,0 +1,164 @@
+//! Stage 2, **estimate**: the measured-state dynamics on the controller model at the
+//! measured `q` — gravity and base-motion torques by RNEA with the apparent gravity
+//! `−base_specific_force` (2.2.2; with [`GravityMode::AccelerometerAndGyro`] also the
+//! deck's rotation), the effective inertias by CRBA (for the observers, 2.8), the measured
+//! endpoint pose — and the two force-sensor estimates: the contact wrench (payload weight
+//! removed with that orientation and the apparent gravity, tare) and the handle reading
+//! (tare). Later stages reuse these results; nothing here runs the dynamics twice.
+
+use heavylift_model::io::{Commands, Measurements};
+use heavylift_model::{crba, gravity_torques, rnea_moving_base, MovingBase};
+use nalgebra::{Rotation3, Vector3};
+
+use super::{Braked, Controller, Estimates, Sample};
+use crate::config::GravityMode;
+use crate::faults::{Fault, Signal};
+use crate::mode::MAX_JOINTS;
+
+impl Controller {
+    /// The estimate stage. Brakes only when the dynamics cannot be evaluated (wrong
+    /// buffer length).
+    pub(super) fn estimate(
+        &mut self,
+        sample: &Sample,
+        period_s: f64,
+        m: &Measurements,
+        cmd: &mut Commands,
+    ) -> Result<Estimates, Braked> {
+        let n = self.n;
+        let q = m.q.as_slice();
+        let accel_ok = self.config.compensation.gravity.uses_accelerometer()
+            && !matches!(
+                self.latch.fault(),
+                Some(Fault::NonFinite {
+                    signal: Signal::Accelerometer
+                }) | Some(Fault::OutOfRange {
+                    signal: Signal::Accelerometer,
+                    ..
+                })
+            );
+        let g = if accel_ok {
+            self.apparent_gravity(m)
+        } else {
+            self.model.gravity
+        };
+        let observers_on = self.config.compensation.observers && !sample.hold;
+        let need_inertia = observers_on && self.observers.iter().any(|o| o.is_some());
+        if need_inertia && crba(&self.model, &mut self.data, q).is_ok() {
+            for j in 0..n {
+                self.telemetry.effective_inertia[j] = self.data.effective_inertia[j];
+            }
+        }
+        if gravity_torques(&self.model, &mut self.data, q, &g).is_err() {
+            return Err(self.brake_with(
+                Fault::WrongLength {
+                    signal: Signal::JointPosition(0),
+                    got: q.len() as u32,
+                    expected: n as u32,
+                },
+                cmd,
+            ));
+        }
+        if accel_ok && self.config.compensation.gravity == GravityMode::AccelerometerAndGyro {
+            self.add_deck_rotation(q, &g, &m.base_angular_velocity, period_s);
+        }
+        self.measured_pose = self.data.endpoint;
+        let rot_base_sensor: Rotation3<f64> = self.measured_pose.rotation;
+        let p_meas = self.measured_pose.translation.vector;
+        if sample.tare {
+            self.contact.start_tare();
+            self.handle.start_tare();
+        }
+        let zero = Vector3::zeros();
+        let contact = self
+            .contact
+            .update(&m.contact_wrench, &rot_base_sensor, &g, &zero);
+        let handle = self
+            .handle
+            .update(&m.handle_wrench, &rot_base_sensor, &g, &zero);
+        self.status.taring = contact.taring || handle.taring;
+        Ok(Estimates {
+            rot_base_sensor,
+            p_meas,
+            contact,
+            handle,
+        })
+    }
+
+    /// Replaces `data.gravity_torque` by the moving-base RNEA at `q̇ = q̈ = 0`: apparent
+    /// gravity `g` plus the deck's rotation measured by the rate gyro `w` (base frame) and
+    /// its low-passed derivative. A non-finite gyro reading (or period) leaves the
+    /// apparent-gravity torques in place and restarts the derivative. Allocation-free.
+    pub(super) fn add_deck_rotation(
+        &mut self,
+        q: &[f64],
+        g: &Vector3<f64>,
+        w: &Vector3<f64>,
+        dt: f64,
+    ) {
+        if !(w.iter().all(|x| x.is_finite()) && dt.is_finite() && dt > 0.0) {
+            self.gyro_prev = None;
+            return;
+        }
+        let dw = match self.gyro_prev {
+            Some(prev) => {
+                let raw = (w - prev) / dt;
+                let a = dt / (self.config.compensation.gyro_rate_filter_s + dt);
+                self.gyro_accel += (raw - self.gyro_accel) * a;
+                self.gyro_accel
+            }
+            None => {
+                self.gyro_accel = Vector3::zeros();
+                self.gyro_accel
+            }
+        };
+        self.gyro_prev = Some(*w);
+        let base = MovingBase {
+            apparent_gravity_base: *g,
+            angular_velocity_base: *w,
+            angular_acceleration_base: dw,
+        };
+        let n = self.n;
+        let zeros = [0.0; MAX_JOINTS];
+        let d = &mut self.data;
+        if rnea_moving_base(&self.model, d, q, &zeros[..n], &zeros[..n], &base).is_ok() {
+            for j in 0..n {
+                d.gravity_torque[j] = d.tau[j];
+            }
+        }
+    }
+
+    pub(super) fn apparent_gravity(&self, m: &Measurements) -> Vector3<f64> {
+        match self.config.compensation.gravity {
+            mode if mode.uses_accelerometer() => {
+                let g = m.apparent_gravity_base();
+                if g.iter().all(|v| v.is_finite())
+                    && g.norm() <= self.config.faults.accelerometer_max_m_s2
+                {
+                    g
+                } else {
+                    self.model.gravity
+                }
+            }
+            _ => self.model.gravity,
+        }
+    }
+
+    /// Gravity torque of joint `j` from `data.gravity_torque` / the constant set.
+    pub(super) fn gravity_term(&self, j: usize) -> f64 {
+        let on = self
+            .config
+            .joints
+            .get(j)
+            .map(|c| c.gravity)
+            .unwrap_or(false);
+        if !on {
+            return 0.0;
+        }
+        match self.config.compensation.gravity {
+            GravityMode::Off => 0.0,
+            GravityMode::Constant => self.const_gravity[j],
+            _ => self.data.gravity_torque[j],
+        }
+    }
+}
