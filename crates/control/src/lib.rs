@@ -63,7 +63,7 @@
 //!
 //! | assembly | file | thesis |
 //! |---|---|---|
-//! | [`Controller`] | `controller.rs` | Figures 9, 10, 13, 14; 2.2-2.3 |
+//! | [`Controller`] | `controller/` (stages: `validate`, `estimate`, `law`, `supervise`, `output`) | Figures 9, 10, 13, 14; 2.2-2.3 |
 //! | [`ControllerConfig`] and its parts | `config.rs` | Tables 7, 11-14, 17; Appendix A |
 //! | [`OperatorInput`], [`Status`], [`Telemetry`] | `mode.rs` | 2.1.4 |
 //!
