@@ -23,6 +23,7 @@ pub mod output;
 pub mod plot;
 pub mod progress;
 pub mod registry;
+pub mod rig;
 pub mod thesis;
 
 pub use config::{apply_override, ConfigError, ExperimentConfig};

@@ -377,7 +377,10 @@ fn chamfer_outputs(
         "time (s)",
         "force (N)",
         vec![
-            PlotSeries::line("user force (down)", over_time(rec, |s| -s.user.force.z)),
+            PlotSeries::line(
+                "user force (down)",
+                over_time(rec, |s| -s.user_base.force.z),
+            ),
             PlotSeries::line(
                 "contact force, vertical (up)",
                 over_time(rec, |s| s.contact_force.z),

@@ -481,7 +481,7 @@ fn impact_plots(
         .rec
         .samples
         .iter()
-        .map(|s| (s.t, s.user.force.norm()))
+        .map(|s| (s.t, s.user_base.force.norm()))
         .collect();
     let contact: Vec<(f64, f64)> = t.iter().copied().zip(r.force.iter().copied()).collect();
     let forces = chart(

@@ -9,7 +9,7 @@
 //! | `adept-slot-sliding` | [`two_lug`] | 4.4.5.2 (human tests), Figures 72-75 |
 //! | `adept-two-lug-insertion` | [`two_lug`] | 4.4.5.1 (human tests), Figure 71 |
 //!
-//! # The closed loop ([`rig::run`])
+//! # The closed loop ([`rig::run`], on the shared contact rig [`crate::rig`])
 //! The plant ([`heavylift_sim::Plant`], `adept-one`, direct drive) carries the chapter-4
 //! joint friction of `PlantParams::for_model` (Table 8 on joint 1, 3.34 N·m Coulomb on
 //! joint 2, Table 9 without its gravity-error asymmetry on joint 3, 0.1 N·m on joint 4;
@@ -43,7 +43,7 @@
 //! geometry frame ([`rig::payload_in_endpoint`]) is `payload.mount_offset_m` below it with
 //! the sim scenes' convention (+Y = insertion direction = down, X = endpoint x); the scenes'
 //! mating frames are placed relative to the payload's start pose, itself set by
-//! `placement` (endpoint position and yaw, solved by [`rig::solve_ik`]).
+//! `placement` (endpoint position and yaw, solved by [`rig::solve_ik_yaw`]).
 //!
 //! # Physics step and lumped contact stiffness
 //! Table 18's K_P/E (1.99e5 N/m peg, 1.57e5 N/m two-lug) and B_P/E (931, 1150 N·s/m) are
@@ -94,7 +94,7 @@ mod tests {
     use super::params::ControllerParams;
     use super::rig::{
         controller_config, controller_model, extreme_points, mating_rotation_down,
-        model_with_payload, payload_in_endpoint, solve_ik, yaw_of, Observation, UserScript,
+        model_with_payload, payload_in_endpoint, solve_ik_yaw, yaw_of, Observation,
     };
     use super::scene::{max_drawdown, oscillation_index};
     use super::*;
@@ -203,14 +203,14 @@ mod tests {
         let base = heavylift_model::builtin("adept-one").unwrap();
         let model = model_with_payload(&base, &impact::default_peg_mass());
         let target = Vector3::new(0.45, 0.35, 0.72);
-        let q = solve_ik(&model, &[0.0, 1.5, 0.01, 0.0], &target, 0.3).unwrap();
+        let q = solve_ik_yaw(&model, &[0.0, 1.5, 0.01, 0.0], &target, 0.3).unwrap();
         let mut d = Data::new(&model);
         forward_kinematics(&model, &mut d, &q).unwrap();
         assert!((d.endpoint.translation.vector - target).norm() < 1e-9);
         assert!((yaw_of(&d.endpoint.rotation) - 0.3).abs() < 1e-9);
         // At yaw 0 the payload geometry frame has the scenes' mating orientation (+Y down):
         // a payload aligned for insertion is a pure translation of the mating frame.
-        let q0 = solve_ik(&model, &[0.0, 1.5, 0.01, 0.0], &target, 0.0).unwrap();
+        let q0 = solve_ik_yaw(&model, &[0.0, 1.5, 0.01, 0.0], &target, 0.0).unwrap();
         forward_kinematics(&model, &mut d, &q0).unwrap();
         let e = super::rig::to_isometry(&d.endpoint);
         let payload = e * payload_in_endpoint(0.01);

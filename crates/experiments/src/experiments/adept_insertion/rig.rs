@@ -1,36 +1,20 @@
-//! The AdeptOne closed loop shared by the six experiments: the plant with the experiment's
-//! payload and scene, the [`Controller`] of `ControllerConfig::adept_one` in insertion mode
-//! with the Table 10 law, a scripted user on the handle, and per-sample recording.
+//! The AdeptOne side of the contact rig ([`crate::rig`]) shared by the six experiments: the
+//! robot with the experiment's payload, the start pose, the controller configuration of
+//! `ControllerConfig::adept_one` in insertion mode with the Table 10 law, the plant options,
+//! and the spec ([`RigSpec`]) the rig runs with a hand on the handle.
 
 use heavylift_control::config::ControllerConfig;
-use heavylift_control::mode::{Mode, OperatorInput};
-use heavylift_control::Controller;
-use heavylift_model::io::{Commands, Hardware, Measurements, Wrench as IoWrench};
-use heavylift_model::{jacobians, Data, Inertia, Model, Pose};
-use heavylift_sim::{ContactModel, PayloadGeometry, Plant, PlantFrictionParams, PlantParams};
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use heavylift_control::mode::Mode;
+use heavylift_model::{jacobians, Data, Inertia, Model};
+use heavylift_sim::{ContactModel, PayloadGeometry, PlantFrictionParams, PlantParams};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 use super::params::{
     invalid, ControllerParams, PayloadMass, PlacementParams, PlantOptions, TimingParams,
 };
 use crate::registry::RunError;
-
-pub(crate) fn failed(what: &str, e: impl std::fmt::Display) -> RunError {
-    RunError::Failed(format!("{what}: {e}"))
-}
-
-pub(crate) fn to_isometry(p: &Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::from(p.translation.vector),
-        UnitQuaternion::from_rotation_matrix(&p.rotation),
-    )
-}
-
-/// Yaw (about the base z axis) of an endpoint rotation `Rz(ψ)·Rx(π)`, rad.
-pub fn yaw_of(r: &nalgebra::Rotation3<f64>) -> f64 {
-    let m = r.matrix();
-    m[(1, 0)].atan2(m[(0, 0)])
-}
+use crate::rig::{self, solve_ik, Hand, HandWrench, Tare, View};
+pub use crate::rig::{failed, to_isometry, yaw_of, RunRecord, Sample};
 
 /// Rotation of a mating frame whose +y points down (into the Adept's hole, rail or plate)
 /// and whose z axis is the base direction at angle `heading` (rad) from base +y in the
@@ -69,59 +53,26 @@ pub fn model_with_payload(base: &Model, p: &PayloadMass) -> Model {
     })
 }
 
-/// Joint positions putting the endpoint at `position` (base frame) with yaw `yaw`, by
-/// Newton iterations on the task rows (vx, vy, vz, wz) of the base Jacobian. Not real-time.
-pub fn solve_ik(
+/// Joint positions putting the endpoint at `position` (base frame) with yaw `yaw` (the
+/// SCARA endpoint `Rz(yaw)·Rx(π)`), by [`solve_ik`] on the task rows (vx, vy, vz, ωz). Not
+/// real-time.
+pub fn solve_ik_yaw(
     model: &Model,
     q_guess: &[f64],
     position: &Vector3<f64>,
     yaw: f64,
 ) -> Result<Vec<f64>, String> {
-    let n = model.dof();
-    let rows = model.task_rows().to_vec();
-    if rows != [0, 1, 2, 5] || n != 4 {
+    if model.task_rows() != [0, 1, 2, 5] || model.dof() != 4 {
         return Err(
             "the AdeptOne experiments need a 4-joint SCARA (task axes vx, vy, vz, wz)".into(),
         );
     }
-    let mut q = q_guess.to_vec();
-    let mut data = Data::new(model);
-    let wrap = |a: f64| {
-        (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
-    };
-    for _ in 0..100 {
-        jacobians(model, &mut data, &q).map_err(|e| e.to_string())?;
-        let p = data.endpoint.translation.vector;
-        let dp = position - p;
-        let dy = wrap(yaw - yaw_of(&data.endpoint.rotation));
-        if dp.norm() < 1e-13 && dy.abs() < 1e-13 {
-            break;
-        }
-        let e = DVector::from_column_slice(&[dp.x, dp.y, dp.z, dy]);
-        let mut j = DMatrix::zeros(4, 4);
-        for (r, &row) in rows.iter().enumerate() {
-            for c in 0..4 {
-                j[(r, c)] = data.jacobian_base[(row, c)];
-            }
-        }
-        let dq = j
-            .lu()
-            .solve(&e)
-            .ok_or_else(|| "singular Jacobian".to_string())?;
-        for i in 0..n {
-            q[i] += dq[i];
-        }
-    }
-    jacobians(model, &mut data, &q).map_err(|e| e.to_string())?;
-    let err = (position - data.endpoint.translation.vector).norm()
-        + wrap(yaw - yaw_of(&data.endpoint.rotation)).abs();
-    if err.is_nan() || err >= 1e-9 {
-        return Err(format!("did not converge (residual {err:.3e})"));
-    }
-    if !model.within_limits(&q) {
-        return Err(format!("solution {q:?} is outside the joint limits"));
-    }
-    Ok(q)
+    let target = Isometry3::from_parts(
+        Translation3::from(*position),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+    );
+    solve_ik(model, q_guess, &target)
 }
 
 /// The start configuration of `placement`.
@@ -131,7 +82,7 @@ pub fn start_configuration(
 ) -> Result<Vec<f64>, RunError> {
     placement.validate_for(model)?;
     let target = Vector3::from(placement.endpoint_start_m);
-    solve_ik(model, &placement.q_guess, &target, placement.yaw_start_rad).map_err(|e| {
+    solve_ik_yaw(model, &placement.q_guess, &target, placement.yaw_start_rad).map_err(|e| {
         invalid(
             "placement.endpoint_start_m",
             format!("inverse kinematics of the start pose: {e}"),
@@ -140,7 +91,8 @@ pub fn start_configuration(
     })
 }
 
-/// What the scripted user can know: the payload's motion (seen and felt through the handle).
+/// What the scripted user of `adept-slot-sliding` and the old two-lug script knew: the
+/// payload's true motion, from the rig's [`View`] (see [`Observation::of`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Observation {
     /// Time, s.
@@ -155,23 +107,29 @@ pub struct Observation {
     pub yaw_rate: f64,
 }
 
-/// The user's wrench on the handle this control period, base axes (force N, torque N·m
-/// about the handle origin).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct UserCommand {
-    /// Force, base frame, N.
-    pub force: Vector3<f64>,
-    /// Torque, base frame, N·m.
-    pub torque: Vector3<f64>,
-}
-
-/// A scripted user.
-pub trait UserScript {
-    /// The handle wrench for this control period.
-    fn command(&mut self, obs: &Observation) -> UserCommand;
-    /// The script's phase (for recording; 0 when it has none).
-    fn phase(&self) -> usize {
-        0
+impl Observation {
+    /// The true endpoint motion of `view` (kinematics of the plant's `q`, `q̇`).
+    pub fn of(model: &Model, data: &mut Data, view: &View) -> Self {
+        let n = model.dof().min(6);
+        let q = &view.q[..n];
+        let qd = &view.qd[..n];
+        let _ = jacobians(model, data, q);
+        let j = &data.jacobian_base;
+        let mut v = Vector3::zeros();
+        let mut w = 0.0;
+        for c in 0..n {
+            for k in 0..3 {
+                v[k] += j[(k, c)] * qd[c];
+            }
+            w += j[(5, c)] * qd[c];
+        }
+        Observation {
+            t: view.t,
+            endpoint: data.endpoint.translation.vector,
+            velocity: v,
+            yaw: yaw_of(&data.endpoint.rotation),
+            yaw_rate: w,
+        }
     }
 }
 
@@ -186,88 +144,16 @@ pub struct ConstantPush {
     pub force: Vector3<f64>,
 }
 
-impl UserScript for ConstantPush {
-    fn command(&mut self, obs: &Observation) -> UserCommand {
-        let s = if obs.t < self.start_s {
+impl Hand for ConstantPush {
+    fn act(&mut self, view: &View) -> HandWrench {
+        let s = if view.t < self.start_s {
             0.0
         } else if self.ramp_s > 0.0 {
-            ((obs.t - self.start_s) / self.ramp_s).min(1.0)
+            ((view.t - self.start_s) / self.ramp_s).min(1.0)
         } else {
             1.0
         };
-        UserCommand {
-            force: self.force * s,
-            torque: Vector3::zeros(),
-        }
-    }
-    fn phase(&self) -> usize {
-        0
-    }
-}
-
-/// One recorded control sample (after the plant steps of that period).
-#[derive(Clone, Copy, Debug)]
-pub struct Sample {
-    /// Time, s.
-    pub t: f64,
-    /// The user's handle wrench, base frame.
-    pub user: UserCommand,
-    /// The script's phase.
-    pub phase: usize,
-    /// True contact force of the environment on the payload, base frame, N.
-    pub contact_force: Vector3<f64>,
-    /// True contact torque on the payload about the endpoint, base frame, N·m.
-    pub contact_torque: Vector3<f64>,
-    /// Endpoint position, base frame, m.
-    pub endpoint: Vector3<f64>,
-    /// Endpoint yaw, rad.
-    pub yaw: f64,
-    /// Reference endpoint position (forward kinematics of q_des), base frame, m.
-    pub desired: Vector3<f64>,
-    /// Reference yaw, rad.
-    pub desired_yaw: f64,
-    /// Payload geometry frame, base frame.
-    pub payload_world: Isometry3<f64>,
-    /// Active contact points per environment solid (first four solids).
-    pub contacts_per_solid: [u16; 4],
-    /// Active contact points per payload primitive (first four primitives).
-    pub contacts_per_primitive: [u16; 4],
-    /// Displacement of solid 0's yielding mount, m (0 without a mount).
-    pub mount_displacement_m: f64,
-    /// Measured joint positions.
-    pub q: [f64; 4],
-    /// Desired joint positions.
-    pub q_des: [f64; 4],
-    /// A joint limit or software band scaled the desired motion this sample.
-    pub joint_limit_active: bool,
-}
-
-/// A finished run.
-#[derive(Clone, Debug, Default)]
-pub struct RunRecord {
-    /// One sample per control period.
-    pub samples: Vec<Sample>,
-    /// Physics-rate true contact force on the payload, base frame: `(t, F)`. Empty unless
-    /// asked for.
-    pub physics: Vec<(f64, Vector3<f64>)>,
-    /// First controller fault (debug text), if any.
-    pub fault: Option<String>,
-    /// Mode switch refusal (debug text), if any.
-    pub mode_refused: Option<String>,
-    /// Samples during which a joint limit or band scaled the desired motion.
-    pub joint_limit_samples: usize,
-    /// Samples whose Cartesian command was refused.
-    pub refused_samples: usize,
-    /// The controller's joint-3 gravity-compensation error obtained, N.
-    pub gravity_error_j3_n: f64,
-    /// A tare was still running when the user started acting.
-    pub tare_late: bool,
-}
-
-impl RunRecord {
-    /// Indices of the samples at or after `t`.
-    pub fn from_time(&self, t: f64) -> impl Iterator<Item = &Sample> {
-        self.samples.iter().filter(move |s| s.t >= t)
+        HandWrench::base(self.force * s, Vector3::zeros())
     }
 }
 
@@ -396,173 +282,38 @@ pub fn lump(g: &mut PayloadGeometry, n: usize) -> Result<(), RunError> {
     Ok(())
 }
 
-/// Runs one closed loop: `script` acts on the handle; progress is reported as
-/// `progress.0 + progress.1·fraction`.
+/// Runs one closed loop of the contact rig: `hand` acts on the handle; progress is reported
+/// as `progress.0 + progress.1·fraction`. The controller's model carries the spec's joint-3
+/// gravity-compensation error; the sensors are tared until `timing.settle_s`.
 pub fn run(
     spec: RigSpec,
-    script: &mut dyn UserScript,
+    hand: &mut dyn Hand,
     progress: (f64, f64),
 ) -> Result<RunRecord, RunError> {
-    let model = spec.model;
-    let n = model.dof();
     let t = spec.timing;
-    let params = plant_params(&model, &spec.plant, spec.seed, t.physics_dt_s);
-    let mut plant = Plant::new(
-        model.clone(),
-        params,
-        Some(spec.contact),
-        spec.payload_in_endpoint,
-    )
-    .map_err(|e| failed("plant", e))?;
-    plant
-        .set_state(&spec.q0, &vec![0.0; n])
-        .map_err(|e| failed("initial state", e))?;
-    let hold = plant.hold_torques();
-    plant.preset_motor_torques(hold.as_slice());
-
+    let params = plant_params(&spec.model, &spec.plant, spec.seed, t.physics_dt_s);
     let config = controller_config(&spec.controller, spec.contact_gain);
-    let (ctrl_model, gravity_error) =
-        controller_model(&model, &spec.q0, spec.controller.gravity_error_j3_n)?;
-    let mut ctrl =
-        Controller::configure(ctrl_model, config).map_err(|e| failed("controller", e))?;
-    let mut meas = Measurements::new(&model, 0);
-    let mut cmd = Commands::new(&model);
-    plant.read(&mut meas);
-    ctrl.activate(&meas)
-        .map_err(|e| failed("controller activation", e))?;
-
-    let mut data = Data::new(&model);
-    let samples = t.samples();
-    let substeps = t.substeps();
-    let dt = t.control_period_s;
-    let mut rec = RunRecord {
-        samples: Vec::with_capacity(samples),
-        physics: Vec::with_capacity(if spec.record_physics {
-            samples * substeps
-        } else {
-            0
-        }),
-        ..RunRecord::default()
-    };
-    let mut input = OperatorInput {
+    let (ctrl_model, _) =
+        controller_model(&spec.model, &spec.q0, spec.controller.gravity_error_j3_n)?;
+    let rig_spec = rig::RigSpec {
+        plant_model: spec.model,
+        controller_model: ctrl_model,
+        plant: params,
+        controller: config,
+        contact: Some(spec.contact),
+        payload_in_endpoint: spec.payload_in_endpoint,
+        task_frame: Isometry3::identity(),
+        q0: spec.q0,
+        control_period_s: t.control_period_s,
+        substeps: t.substeps(),
+        samples: t.samples(),
         mode: Mode::Insertion,
-        ..OperatorInput::default()
+        tare: if spec.controller.tare_at_start {
+            Tare::Until(t.settle_s)
+        } else {
+            Tare::Never
+        },
+        record_physics: spec.record_physics,
     };
-    rec.gravity_error_j3_n = gravity_error;
-    let mut obs = observe(&model, &mut data, plant.time_s(), plant.q(), plant.qd())?;
-    for k in 0..samples {
-        let time = plant.time_s();
-        let u = script.command(&obs);
-        let r = data.endpoint.rotation;
-        plant.set_handle_wrench(IoWrench {
-            force: r.inverse() * u.force,
-            torque: r.inverse() * u.torque,
-        });
-        plant.read(&mut meas);
-        input.tare = spec.controller.tare_at_start && time < t.settle_s;
-        let status = *ctrl.update(time, dt, &meas, &input, &mut cmd);
-        if status.taring && time >= t.settle_s {
-            rec.tare_late = true;
-        }
-        if rec.fault.is_none() {
-            if let Some(f) = status.fault {
-                rec.fault = Some(format!("t = {time:.3} s: {f:?}"));
-            }
-        }
-        if rec.mode_refused.is_none() {
-            if let Some(f) = status.mode_refused {
-                rec.mode_refused = Some(format!("t = {time:.3} s: {f:?}"));
-            }
-        }
-        rec.joint_limit_samples += status.joint_limit_active as usize;
-        rec.refused_samples += status.cartesian_refused.is_some() as usize;
-        plant.write(&cmd);
-        for _ in 0..substeps {
-            plant
-                .step()
-                .map_err(|e| failed(&format!("plant step at t = {:.5} s", plant.time_s()), e))?;
-            if spec.record_physics {
-                let f = plant
-                    .last_contact()
-                    .map(|c| c.wrench_world.force)
-                    .unwrap_or_else(Vector3::zeros);
-                rec.physics.push((plant.time_s(), f));
-            }
-        }
-        obs = observe(&model, &mut data, plant.time_s(), plant.q(), plant.qd())?;
-        let endpoint = to_isometry(&data.endpoint);
-        let (cf, ct) = plant
-            .last_contact()
-            .map(|c| (c.wrench_world.force, c.wrench_world.torque))
-            .unwrap_or((Vector3::zeros(), Vector3::zeros()));
-        let mut per_solid = [0u16; 4];
-        let mut per_prim = [0u16; 4];
-        let mut mount = 0.0;
-        if let Some(cm) = plant.contact_model() {
-            for c in cm.contacts() {
-                if let Some(v) = per_solid.get_mut(c.solid as usize) {
-                    *v = v.saturating_add(1);
-                }
-                if let Some(v) = per_prim.get_mut(c.primitive as usize) {
-                    *v = v.saturating_add(1);
-                }
-            }
-            mount = cm.mount_state(0).map(|m| m.displacement_m).unwrap_or(0.0);
-        }
-        let des = ctrl.desired_endpoint_pose();
-        let mut qa = [0.0; 4];
-        let mut qd = [0.0; 4];
-        let m = n.min(4);
-        qa[..m].copy_from_slice(&plant.q()[..m]);
-        qd[..m].copy_from_slice(&ctrl.q_des()[..m]);
-        rec.samples.push(Sample {
-            t: plant.time_s(),
-            user: u,
-            phase: script.phase(),
-            contact_force: cf,
-            contact_torque: ct,
-            endpoint: endpoint.translation.vector,
-            yaw: obs.yaw,
-            desired: des.translation.vector,
-            desired_yaw: yaw_of(&des.rotation),
-            payload_world: endpoint * spec.payload_in_endpoint,
-            contacts_per_solid: per_solid,
-            contacts_per_primitive: per_prim,
-            mount_displacement_m: mount,
-            q: qa,
-            q_des: qd,
-            joint_limit_active: status.joint_limit_active,
-        });
-        if k % 200 == 0 {
-            crate::progress::report(progress.0 + progress.1 * k as f64 / samples as f64);
-        }
-    }
-    crate::progress::report(progress.0 + progress.1);
-    Ok(rec)
-}
-
-fn observe(
-    model: &Model,
-    data: &mut Data,
-    t: f64,
-    q: &[f64],
-    qd: &[f64],
-) -> Result<Observation, RunError> {
-    jacobians(model, data, q).map_err(|e| failed("kinematics", e))?;
-    let j = &data.jacobian_base;
-    let mut v = Vector3::zeros();
-    let mut w = 0.0;
-    for c in 0..q.len() {
-        for k in 0..3 {
-            v[k] += j[(k, c)] * qd[c];
-        }
-        w += j[(5, c)] * qd[c];
-    }
-    Ok(Observation {
-        t,
-        endpoint: data.endpoint.translation.vector,
-        velocity: v,
-        yaw: yaw_of(&data.endpoint.rotation),
-        yaw_rate: w,
-    })
+    rig::run(rig_spec, hand, None, progress)
 }

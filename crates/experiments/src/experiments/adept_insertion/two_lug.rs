@@ -63,13 +63,14 @@ use super::params::{
     in_range, invalid, keyed, validate_contact, ControllerParams, PayloadMass, PlacementParams,
     PlantOptions, RunSettings, TimingParams,
 };
-use super::rig::{run, Observation, RunRecord, Sample, UserCommand, UserScript};
+use super::rig::{run, Observation, RunRecord, Sample};
 use super::scene::{
     chart, contact_model, error_pct, force_magnitudes_chart, holds_from, load_robot, max_drawdown,
     mean_from, over_time, plot, run_notes, series, side_contact_rig, top_view_chart,
 };
 use crate::plot::PlotSeries;
 use crate::registry::{ExperimentEntry, RunError};
+use crate::rig::{wrap_angle, Hand, HandWrench, View};
 use crate::{ConfigError, ExperimentConfig, Outcome};
 
 /// The embedded TOML of `adept-slot-sliding`.
@@ -364,16 +365,14 @@ struct Push {
     force: Vector3<f64>,
 }
 
-impl UserScript for Push {
-    fn command(&mut self, obs: &Observation) -> UserCommand {
-        UserCommand {
-            force: if obs.t >= self.start_s {
-                self.force
-            } else {
-                Vector3::zeros()
-            },
-            torque: Vector3::zeros(),
-        }
+impl Hand for Push {
+    fn act(&mut self, view: &View) -> HandWrench {
+        let force = if view.t >= self.start_s {
+            self.force
+        } else {
+            Vector3::zeros()
+        };
+        HandWrench::base(force, Vector3::zeros())
     }
 }
 
@@ -740,10 +739,11 @@ impl InsertionScript {
     }
 }
 
-impl UserScript for InsertionScript {
-    fn command(&mut self, obs: &Observation) -> UserCommand {
+impl InsertionScript {
+    /// The handle wrench (base frame) for this control period.
+    pub fn command(&mut self, obs: &Observation) -> HandWrench {
         if obs.t < self.start_s || self.step >= self.steps.len() {
-            return UserCommand::default();
+            return HandWrench::base(Vector3::zeros(), Vector3::zeros());
         }
         if self.starts[self.step].is_nan() {
             self.starts[self.step] = obs.t;
@@ -813,18 +813,30 @@ impl UserScript for InsertionScript {
             self.step_start = obs.t;
             self.step_origin = (obs.endpoint, obs.yaw);
         }
-        UserCommand {
-            force: f_base,
-            torque,
-        }
+        HandWrench::base(f_base, torque)
     }
-    fn phase(&self) -> usize {
+
+    /// The step of Figure 71 the script is at (2-6).
+    pub fn phase(&self) -> usize {
         self.step + 2
     }
 }
 
-fn wrap_angle(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+/// The script on the rig's handle: it sees the plant's true endpoint motion.
+struct ScriptHand<'a> {
+    script: &'a mut InsertionScript,
+    model: &'a heavylift_model::Model,
+    data: heavylift_model::Data,
+}
+
+impl Hand for ScriptHand<'_> {
+    fn act(&mut self, view: &View) -> HandWrench {
+        let obs = Observation::of(self.model, &mut self.data, view);
+        self.script.command(&obs)
+    }
+    fn phase(&self) -> usize {
+        self.script.phase()
+    }
 }
 
 /// Geometric success of the insertion.
@@ -1207,7 +1219,12 @@ fn insert_once(
         controller,
         ..p.settings()
     };
-    let rec = run(rig.spec(contact, settings, false), &mut script, progress)?;
+    let mut hand = ScriptHand {
+        data: heavylift_model::Data::new(&rig.model),
+        model: &rig.model,
+        script: &mut script,
+    };
+    let rec = run(rig.spec(contact, settings, false), &mut hand, progress)?;
     Ok(InsertionRun {
         rec,
         starts: script.starts,
@@ -1471,8 +1488,8 @@ fn insertion_outputs(out: &mut Outcome, r: &InsertionRun, p: &InsertionParams) {
         "time (s)",
         "force (N), torque (N·m)",
         vec![
-            PlotSeries::line("|user force|", over_time(rec, |s| s.user.force.norm())),
-            PlotSeries::line("user twist", over_time(rec, |s| s.user.torque.z)),
+            PlotSeries::line("|user force|", over_time(rec, |s| s.user_base.force.norm())),
+            PlotSeries::line("user twist", over_time(rec, |s| s.user_base.torque.z)),
             PlotSeries::line(
                 "|contact force|",
                 over_time(rec, |s| s.contact_force.norm()),

@@ -276,7 +276,7 @@ pub struct ImpactMetrics {
 
 /// Normal force of the wing on the payload (pushing down, −payload Y), N.
 fn normal_force(s: &super::setup::Sample) -> f64 {
-    -s.contact_force.y
+    -s.contact_force_endpoint.y
 }
 
 /// Reads the metrics of a run. Contact loss is watched from the settling time or, when the
@@ -293,7 +293,7 @@ pub fn impact_metrics(p: &ForceImpactParams, r: &RunRecord) -> ImpactMetrics {
         .collect();
     let first = |i: usize| {
         s.iter()
-            .find(|x| x.contacts[i] > 0)
+            .find(|x| x.contacts_per_primitive[i] > 0)
             .map(|x| x.t)
             .unwrap_or(f64::NAN)
     };
@@ -320,8 +320,8 @@ pub fn impact_metrics(p: &ForceImpactParams, r: &RunRecord) -> ImpactMetrics {
     let lost = !watch_from.is_finite()
         || s.iter().filter(|x| x.t >= watch_from).any(|x| {
             normal_force(x) < p.metrics.contact_threshold_n
-                || x.contacts[0] == 0
-                || x.contacts[1] == 0
+                || x.contacts_per_primitive[0] == 0
+                || x.contacts_per_primitive[1] == 0
         });
     let free: Vec<f64> = s
         .iter()
@@ -549,22 +549,10 @@ mod metric_tests {
             .map(|k| {
                 let t = k as f64 * 1e-3;
                 let (f, contacts) = force(t);
-                Sample {
-                    t,
-                    user_force: Vector3::zeros(),
-                    contact_force: Vector3::new(0.0, -f, 0.0),
-                    contact_torque: Vector3::zeros(),
-                    endpoint: Vector3::zeros(),
-                    desired: Vector3::zeros(),
-                    payload_in_mating: Isometry3::identity(),
-                    contacts,
-                    max_depth_m: 0.0,
-                    watchdog: false,
-                    insertion_mode: true,
-                    q: [0.0; 6],
-                    q_des: [0.0; 6],
-                    desired_twist: [0.0; 6],
-                }
+                let mut s = Sample::at(t, Isometry3::identity());
+                s.contact_force_endpoint = Vector3::new(0.0, -f, 0.0);
+                s.contacts_per_primitive = [contacts[0], contacts[1], contacts[2], 0];
+                s
             })
             .collect();
         RunRecord {

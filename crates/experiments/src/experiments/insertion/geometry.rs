@@ -56,7 +56,7 @@ pub fn lug_state(
     tol: &SuccessParams,
 ) -> LugState {
     let (c, h) = lug_box(payload, lug);
-    let to_m = |v: Vector3<f64>| (s.payload_in_mating * Point3::from(v)).coords;
+    let to_m = |v: Vector3<f64>| (s.payload_in_task * Point3::from(v)).coords;
     let half = 0.5 * slot.slot_width_m;
     let mut depth = f64::INFINITY;
     let mut margin = f64::INFINITY;
@@ -94,7 +94,7 @@ pub fn lug_state(
 /// Pitch (about the mating x axis, nose up positive), yaw (about y) and roll (about z) of
 /// the payload in the mating frame, deg (small-angle reading of the payload axes).
 pub fn attitude_deg(s: &Sample) -> [f64; 3] {
-    let r = s.payload_in_mating.rotation;
+    let r = s.payload_in_task.rotation;
     let z = r * Vector3::z();
     let x = r * Vector3::x();
     [
@@ -106,7 +106,7 @@ pub fn attitude_deg(s: &Sample) -> [f64; 3] {
 
 /// Angle between the payload +Y axis and the wing normal, deg.
 pub fn tilt_deg(s: &Sample) -> f64 {
-    let y = s.payload_in_mating.rotation * Vector3::y();
+    let y = s.payload_in_task.rotation * Vector3::y();
     y.y.clamp(-1.0, 1.0).acos().to_degrees()
 }
 
@@ -116,22 +116,7 @@ mod tests {
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
     fn sample(pose: Isometry3<f64>) -> Sample {
-        Sample {
-            t: 0.0,
-            user_force: Vector3::zeros(),
-            contact_force: Vector3::zeros(),
-            contact_torque: Vector3::zeros(),
-            endpoint: Vector3::zeros(),
-            desired: Vector3::zeros(),
-            payload_in_mating: pose,
-            contacts: [0; 3],
-            max_depth_m: 0.0,
-            watchdog: false,
-            insertion_mode: true,
-            q: [0.0; 6],
-            q_des: [0.0; 6],
-            desired_twist: [0.0; 6],
-        }
+        Sample::at(0.0, pose)
     }
 
     #[test]

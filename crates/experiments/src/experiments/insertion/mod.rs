@@ -4,7 +4,7 @@
 //! two-lug geometry (3.1, Fig. 16, Table 1).
 //!
 //! # The closed loop
-//! The plant ([`heavylift_sim::Plant`]: Table 23/24 joint friction with true sticking, the
+//! One run is the shared contact rig ([`crate::rig`], built by [`setup::rig_spec`]): the plant ([`heavylift_sim::Plant`]: Table 23/24 joint friction with true sticking, the
 //! heavy-lift base actuators, roller screws and 10 ms actuator lag, penalty contact of the
 //! sampled two-lug payload with the wing, ideal sensors) is driven at 1 kHz by the full
 //! [`heavylift_control::Controller`] in **insertion mode**: the two-sensor admittance law

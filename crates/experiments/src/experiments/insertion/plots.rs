@@ -99,20 +99,20 @@ pub fn series_of(rec: &RunRecord, name: &str, every: usize) -> Series {
     for x in rec.samples.iter().step_by(every.max(1)) {
         let f = in_mating(x, &front);
         let r = in_mating(x, &rear);
-        let o = x.payload_in_mating.translation.vector;
+        let o = x.payload_in_task.translation.vector;
         let a = attitude_deg(x);
         let e = endpoint_in_mating(rec, x);
         let mut row = vec![
             x.t,
-            x.user_force.x,
-            x.user_force.y,
-            x.user_force.z,
-            x.contact_force.x,
-            x.contact_force.y,
-            x.contact_force.z,
-            x.contact_torque.x,
-            x.contact_torque.y,
-            x.contact_torque.z,
+            x.user_handle.force.x,
+            x.user_handle.force.y,
+            x.user_handle.force.z,
+            x.contact_force_endpoint.x,
+            x.contact_force_endpoint.y,
+            x.contact_force_endpoint.z,
+            x.contact_torque_endpoint.x,
+            x.contact_torque_endpoint.y,
+            x.contact_torque_endpoint.z,
             x.endpoint.x,
             x.endpoint.y,
             x.endpoint.z,
@@ -131,9 +131,9 @@ pub fn series_of(rec: &RunRecord, name: &str, every: usize) -> Series {
             a[0],
             a[1],
             a[2],
-            x.contacts[0] as f64,
-            x.contacts[1] as f64,
-            x.contacts[2] as f64,
+            x.contacts_per_primitive[0] as f64,
+            x.contacts_per_primitive[1] as f64,
+            x.contacts_per_primitive[2] as f64,
             x.max_depth_m,
             if x.watchdog { 1.0 } else { 0.0 },
             if x.insertion_mode { 1.0 } else { 0.0 },
@@ -182,10 +182,15 @@ pub fn force_impact_plots(
     let k_u = if main
         .samples
         .last()
-        .map(|s| s.user_force.y.abs() > 0.0)
+        .map(|s| s.user_handle.force.y.abs() > 0.0)
         .unwrap_or(false)
     {
-        target / main.samples.last().map(|s| s.user_force.y).unwrap_or(1.0)
+        target
+            / main
+                .samples
+                .last()
+                .map(|s| s.user_handle.force.y)
+                .unwrap_or(1.0)
     } else {
         1.0
     };
@@ -196,12 +201,12 @@ pub fn force_impact_plots(
         series: vec![
             PlotSeries::line(
                 "contact force (wing on payload, −Y)",
-                trace(main, |s| -s.contact_force.y),
+                trace(main, |s| -s.contact_force_endpoint.y),
             ),
-            PlotSeries::line("user force", trace(main, |s| s.user_force.y)),
+            PlotSeries::line("user force", trace(main, |s| s.user_handle.force.y)),
             PlotSeries::line(
                 &format!("k_U × user force (k_U = {k_u:.1})"),
-                trace(main, |s| k_u * s.user_force.y),
+                trace(main, |s| k_u * s.user_handle.force.y),
             ),
         ],
         hlines: vec![(format!("k_U·F = {target:.0} N"), target)],
@@ -229,7 +234,7 @@ pub fn force_impact_plots(
             .map(|(f, r)| {
                 PlotSeries::line(
                     &format!("{:.0} % uncompensated", 100.0 * f),
-                    trace(r, |s| -s.contact_force.y),
+                    trace(r, |s| -s.contact_force_endpoint.y),
                 )
             })
             .collect(),
@@ -291,12 +296,12 @@ pub fn force_chart(
         series: vec![
             PlotSeries::line(
                 "contact force (on payload)",
-                trace(rec, |s| s.contact_force[axis]),
+                trace(rec, |s| s.contact_force_endpoint[axis]),
             ),
-            PlotSeries::line("user force", trace(rec, |s| s.user_force[axis])),
+            PlotSeries::line("user force", trace(rec, |s| s.user_handle.force[axis])),
             PlotSeries::line(
                 &format!("−k_U × user force (k_U = {k_u:.1})"),
-                trace(rec, |s| -k_u * s.user_force[axis]),
+                trace(rec, |s| -k_u * s.user_handle.force[axis]),
             ),
         ],
         vlines: vlines.to_vec(),
@@ -312,7 +317,7 @@ pub fn torque_chart(rec: &RunRecord, title: &str, axis: usize, vlines: &[(String
         y_label: "contact torque about the endpoint (N·m)".into(),
         series: vec![PlotSeries::line(
             "contact torque",
-            trace(rec, |s| s.contact_torque[axis]),
+            trace(rec, |s| s.contact_torque_endpoint[axis]),
         )],
         vlines: vlines.to_vec(),
         ..Default::default()

@@ -3,22 +3,23 @@
 //! insertion mode, and the closed loop with per-sample recording.
 
 use heavylift_control::config::ControllerConfig;
-use heavylift_control::mode::{Mode, OperatorInput};
-use heavylift_control::Controller;
+use heavylift_control::mode::Mode;
 use heavylift_identify::feedforward::FeedForward;
-use heavylift_model::io::{Commands, Hardware, Measurements, Wrench as IoWrench};
-use heavylift_model::{jacobians, Data, Model, Pose};
+use heavylift_model::{jacobians, Data, Model};
 use heavylift_sim::scenes::{FlatWingParams, LightPayloadParams, SlottedWingParams};
 use heavylift_sim::{
-    ContactModel, ContactParams, Environment, Gripper, Plant, PlantFrictionParams, PlantParams,
+    ContactModel, ContactParams, Environment, Gripper, PlantFrictionParams, PlantParams,
 };
-use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::params::{
     invalid, ControllerParams, FrictionMethod, FrictionParams, PoseParams, SensorParams,
     TimingParams,
 };
 use crate::registry::RunError;
+use crate::rig::{
+    self, failed, solve_ik, to_isometry, Hand, HandFrame, HandWrench, RigSpec, Tare, View,
+};
 
 /// The wing of a scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,38 +79,9 @@ pub struct SceneGeometry {
     pub endpoint0: Vector3<f64>,
 }
 
-/// One control sample of a run.
-#[derive(Clone, Copy, Debug)]
-pub struct Sample {
-    /// Time, s.
-    pub t: f64,
-    /// User force on the handle, handle (= payload) axes, N.
-    pub user_force: Vector3<f64>,
-    /// True contact force of the wing on the payload, endpoint (= payload) axes, N.
-    pub contact_force: Vector3<f64>,
-    /// True contact torque on the payload about the endpoint, endpoint axes, N·m.
-    pub contact_torque: Vector3<f64>,
-    /// Endpoint position, base frame, m.
-    pub endpoint: Vector3<f64>,
-    /// Desired endpoint position (forward kinematics of q_des), base frame, m.
-    pub desired: Vector3<f64>,
-    /// Payload pose in the mating frame.
-    pub payload_in_mating: Isometry3<f64>,
-    /// Active contact points on the front lug, the rear lug and the body.
-    pub contacts: [u16; 3],
-    /// Largest penetration, m.
-    pub max_depth_m: f64,
-    /// The controller's jam watchdog has an event latched.
-    pub watchdog: bool,
-    /// The controller is in insertion mode.
-    pub insertion_mode: bool,
-    /// Measured joint positions, rad (m); entries beyond the joint count are 0.
-    pub q: [f64; 6],
-    /// Desired joint positions, rad (m).
-    pub q_des: [f64; 6],
-    /// Desired endpoint twist of the admittance law, endpoint frame `[v; ω]`.
-    pub desired_twist: [f64; 6],
-}
+/// One control sample of a run (the contact rig's; the task frame is the wing's mating
+/// frame, so [`Sample::payload_in_task`] is the payload pose in the mating frame).
+pub type Sample = crate::rig::Sample;
 
 /// A finished run.
 #[derive(Clone, Debug)]
@@ -126,64 +98,12 @@ pub struct RunRecord {
     pub max_contacts: usize,
 }
 
-pub(crate) fn failed(what: &str, e: impl std::fmt::Display) -> RunError {
-    RunError::Failed(format!("{what}: {e}"))
-}
-
-pub(crate) fn to_isometry(p: &Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::from(p.translation.vector),
-        UnitQuaternion::from_rotation_matrix(&p.rotation),
-    )
-}
-
 /// Rotation about the reference payload axes X, Y, Z by the angles (deg), `Rx·Ry·Rz`.
 pub fn misalignment_rotation(deg: &[f64; 3]) -> UnitQuaternion<f64> {
     let [a, b, c] = deg.map(f64::to_radians);
     UnitQuaternion::from_axis_angle(&Vector3::x_axis(), a)
         * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), b)
         * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), c)
-}
-
-/// Joint positions that put the endpoint at `target` (base frame), by Newton iterations on
-/// the base Jacobian from `q_start`. Not real-time.
-pub fn solve_ik(
-    model: &Model,
-    q_start: &[f64],
-    target: &Isometry3<f64>,
-) -> Result<Vec<f64>, String> {
-    let n = model.dof();
-    let mut q = q_start.to_vec();
-    let mut data = Data::new(model);
-    for _ in 0..100 {
-        jacobians(model, &mut data, &q).map_err(|e| e.to_string())?;
-        let cur = to_isometry(&data.endpoint);
-        let dp = target.translation.vector - cur.translation.vector;
-        let dr = (target.rotation * cur.rotation.inverse()).scaled_axis();
-        if dp.norm() < 1e-12 && dr.norm() < 1e-12 {
-            break;
-        }
-        let e = DVector::from_column_slice(&[dp.x, dp.y, dp.z, dr.x, dr.y, dr.z]);
-        let j: DMatrix<f64> = data.jacobian_base.clone();
-        let dq = j
-            .lu()
-            .solve(&e)
-            .ok_or_else(|| "singular Jacobian".to_string())?;
-        for i in 0..n {
-            q[i] += dq[i];
-        }
-    }
-    jacobians(model, &mut data, &q).map_err(|e| e.to_string())?;
-    let cur = to_isometry(&data.endpoint);
-    let err = (target.translation.vector - cur.translation.vector).norm()
-        + (target.rotation * cur.rotation.inverse()).angle();
-    if err.is_nan() || err >= 1e-9 {
-        return Err(format!("did not converge (residual {err:.3e})"));
-    }
-    if !model.within_limits(&q) {
-        return Err(format!("solution {q:?} is outside the joint limits"));
-    }
-    Ok(q)
 }
 
 /// Builds the geometry: wing placed from `q_ref`, start configuration by IK.
@@ -282,16 +202,41 @@ fn plant_params(p: &SceneParams<'_>, model: &Model) -> PlantParams {
     params
 }
 
-/// Runs one scene: `user(t)` is the user's force on the handle (handle axes, N). Progress
-/// is reported as `progress.0 + progress.1·fraction`.
-pub fn run_scene(
-    p: &SceneParams<'_>,
-    user: &dyn Fn(f64) -> Vector3<f64>,
-    progress: (f64, f64),
-) -> Result<RunRecord, RunError> {
+/// The chapter-3 scripted user: `force(t)` on the handle (handle axes, N), and the optional
+/// roll feedback of [`super::params::RollFeedbackParams`] (a torque about payload Z from the
+/// payload's roll against the slot).
+struct ScriptedUser<'a> {
+    force: &'a dyn Fn(f64) -> Vector3<f64>,
+    roll_feedback: super::params::RollFeedbackParams,
+    mating_inv: Isometry3<f64>,
+    dt: f64,
+    roll_prev_deg: Option<f64>,
+}
+
+impl Hand for ScriptedUser<'_> {
+    fn act(&mut self, view: &View) -> HandWrench {
+        let mut torque = Vector3::zeros();
+        if self.roll_feedback.max_torque_nm > 0.0 {
+            let r = (self.mating_inv * view.payload_world).rotation * Vector3::x();
+            let roll_deg = r.y.clamp(-1.0, 1.0).asin().to_degrees();
+            let rate = self
+                .roll_prev_deg
+                .map_or(0.0, |r0| (roll_deg - r0) / self.dt);
+            self.roll_prev_deg = Some(roll_deg);
+            torque.z = self.roll_feedback.torque_nm(roll_deg, rate);
+        }
+        HandWrench {
+            force: (self.force)(view.t),
+            torque,
+            frame: HandFrame::Handle,
+        }
+    }
+}
+
+/// The contact rig's spec of a scene (plant, controller, contact, start) and its geometry.
+pub fn rig_spec(p: &SceneParams<'_>) -> Result<(RigSpec, SceneGeometry), RunError> {
     let model = heavylift_model::load(p.robot).map_err(|e| invalid("robot", e.to_string()))?;
     p.pose.validate_for(&model)?;
-    let n = model.dof();
     let geometry = build_geometry(p, &model)?;
     let solid = match &p.wing {
         Wing::Flat(w) => w.build(geometry.mating_world),
@@ -310,140 +255,58 @@ pub fn run_scene(
     }
     let contact = ContactModel::new(Environment::new().with(solid), payload_geometry, p.contact)
         .map_err(|e| invalid("contact", e.to_string()))?;
-    let mut plant = Plant::new(
-        model.clone(),
-        plant_params(p, &model),
-        Some(contact),
-        geometry.payload_in_endpoint,
-    )
-    .map_err(|e| failed("plant", e))?;
-    plant
-        .set_state(&geometry.q0, &vec![0.0; n])
-        .map_err(|e| failed("initial state", e))?;
-    let hold = plant.hold_torques();
-    plant.preset_motor_torques(hold.as_slice());
-
-    let config = controller_config(p, &model)?;
-    let load_cells = config.actuation.load_cells();
-    let mut ctrl =
-        Controller::configure(model.clone(), config).map_err(|e| failed("controller", e))?;
-    let mut meas = Measurements::new(&model, load_cells);
-    let mut cmd = Commands::new(&model);
-    plant.read(&mut meas);
-    ctrl.activate(&meas)
-        .map_err(|e| failed("controller activation", e))?;
-
     let t = p.timing;
-    let samples = t.samples();
-    let substeps = t.substeps();
-    let dt_ctrl = t.control_period_s;
-    let mut out = Vec::with_capacity(samples);
-    let mut fault = None;
-    let mut watchdog_event = None;
-    let mut max_contacts = 0usize;
-    let mating_inv = geometry.mating_world.inverse();
-    let mut roll_prev_deg: Option<f64> = None;
-    for k in 0..samples {
-        let time = plant.time_s();
-        let f_user = user(time);
-        // The operator's roll feedback (visual: the plant's payload pose against the slot).
-        let mut torque_user = Vector3::zeros();
-        if p.roll_feedback.max_torque_nm > 0.0 {
-            let r = (mating_inv * plant.payload_pose()).rotation * Vector3::x();
-            let roll_deg = r.y.clamp(-1.0, 1.0).asin().to_degrees();
-            let rate = roll_prev_deg.map_or(0.0, |r0| (roll_deg - r0) / dt_ctrl);
-            roll_prev_deg = Some(roll_deg);
-            torque_user.z = p.roll_feedback.torque_nm(roll_deg, rate);
-        }
-        plant.set_handle_wrench(IoWrench {
-            force: f_user,
-            torque: torque_user,
-        });
-        plant.read(&mut meas);
-        let input = OperatorInput {
-            mode: Mode::Insertion,
-            tare: p.controller.tare_at_start && k < 2,
-            ..OperatorInput::default()
-        };
-        let status = *ctrl.update(time, dt_ctrl, &meas, &input, &mut cmd);
-        if fault.is_none() {
-            if let Some(f) = status.fault {
-                fault = Some(format!("t = {time:.3} s: {f:?}"));
-            }
-        }
-        if watchdog_event.is_none() {
-            if let Some(w) = status.watchdog {
-                watchdog_event = Some(format!("t = {time:.3} s: {w:?}"));
-            }
-        }
-        plant.write(&cmd);
-        for _ in 0..substeps {
-            plant
-                .step()
-                .map_err(|e| failed(&format!("plant step at t = {:.4} s", plant.time_s()), e))?;
-            if let Some(c) = plant.last_contact() {
-                max_contacts = max_contacts.max(c.contact_count);
-            }
-        }
-        let endpoint = to_isometry(&plant.endpoint_pose());
-        let (cf, ct) = match plant.last_contact() {
-            Some(c) => {
-                let w = c.wrench_in_frame(&endpoint);
-                (w.force, w.torque)
-            }
-            None => (Vector3::zeros(), Vector3::zeros()),
-        };
-        let mut contacts = [0u16; 3];
-        let mut depth = 0.0f64;
-        if let Some(cm) = plant.contact_model() {
-            for c in cm.contacts() {
-                let i = (c.primitive as usize).min(2);
-                contacts[i] = contacts[i].saturating_add(1);
-                depth = depth.max(c.depth_m);
-            }
-        }
-        // The payload's own pose: carried by the endpoint (rigid gripper), or sagging and
-        // swinging on the compliant gripper.
-        let payload_world = plant.payload_pose();
-        let mut qa = [0.0; 6];
-        let mut qda = [0.0; 6];
-        for (j, (a, b)) in plant.q().iter().zip(ctrl.q_des()).enumerate().take(6) {
-            qa[j] = *a;
-            qda[j] = *b;
-        }
-        out.push(Sample {
-            t: plant.time_s(),
-            user_force: f_user,
-            contact_force: cf,
-            contact_torque: ct,
-            endpoint: endpoint.translation.vector,
-            desired: ctrl.desired_endpoint_pose().translation.vector,
-            payload_in_mating: mating_inv * payload_world,
-            contacts,
-            max_depth_m: depth,
-            watchdog: status.watchdog.is_some(),
-            insertion_mode: status.mode == Mode::Insertion,
-            q: qa,
-            q_des: qda,
-            desired_twist: status.desired_twist,
-        });
-        if k % 500 == 0 {
-            crate::progress::report(progress.0 + progress.1 * k as f64 / samples as f64);
-        }
-    }
-    crate::progress::report(progress.0 + progress.1);
+    let spec = RigSpec {
+        plant_model: model.clone(),
+        controller_model: model.clone(),
+        plant: plant_params(p, &model),
+        controller: controller_config(p, &model)?,
+        contact: Some(contact),
+        payload_in_endpoint: geometry.payload_in_endpoint,
+        task_frame: geometry.mating_world,
+        q0: geometry.q0.clone(),
+        control_period_s: t.control_period_s,
+        substeps: t.substeps(),
+        samples: t.samples(),
+        mode: Mode::Insertion,
+        tare: if p.controller.tare_at_start {
+            Tare::FirstSamples(2)
+        } else {
+            Tare::Never
+        },
+        record_physics: false,
+    };
+    Ok((spec, geometry))
+}
+
+/// Runs one scene: `user(t)` is the user's force on the handle (handle axes, N). Progress
+/// is reported as `progress.0 + progress.1·fraction`.
+pub fn run_scene(
+    p: &SceneParams<'_>,
+    user: &dyn Fn(f64) -> Vector3<f64>,
+    progress: (f64, f64),
+) -> Result<RunRecord, RunError> {
+    let (spec, geometry) = rig_spec(p)?;
+    let mut hand = ScriptedUser {
+        force: user,
+        roll_feedback: p.roll_feedback,
+        mating_inv: geometry.mating_world.inverse(),
+        dt: p.timing.control_period_s,
+        roll_prev_deg: None,
+    };
+    let r = rig::run(spec, &mut hand, None, progress)?;
     Ok(RunRecord {
-        samples: out,
+        samples: r.samples,
         geometry,
-        fault,
-        watchdog_event,
-        max_contacts,
+        fault: r.fault,
+        watchdog_event: r.watchdog_event,
+        max_contacts: r.max_contacts,
     })
 }
 
 /// A point of the payload frame in the mating frame at sample `s`.
 pub fn in_mating(s: &Sample, p_payload: &Vector3<f64>) -> Vector3<f64> {
-    (s.payload_in_mating * Point3::from(*p_payload)).coords
+    (s.payload_in_task * Point3::from(*p_payload)).coords
 }
 
 #[cfg(test)]

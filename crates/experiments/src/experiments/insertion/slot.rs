@@ -542,7 +542,7 @@ pub fn slot_metrics(p: &SlotParams, r: &RunRecord) -> SlotMetrics {
         };
         (z, z)
     };
-    let mag: Vec<f64> = s.iter().map(|x| x.contact_force.norm()).collect();
+    let mag: Vec<f64> = s.iter().map(|x| x.contact_force_endpoint.norm()).collect();
     let w = ((p.metrics.force_filter_s / p.timing.control_period_s).round() as usize).max(1);
     let mut filt = 0.0f64;
     let mut acc = 0.0;
@@ -556,7 +556,7 @@ pub fn slot_metrics(p: &SlotParams, r: &RunRecord) -> SlotMetrics {
         }
     }
     // Slide: along-slot travel of the payload origin.
-    let z = |i: usize| s[i].payload_in_mating.translation.vector.z;
+    let z = |i: usize| s[i].payload_in_task.translation.vector.z;
     let slide_idx: Vec<usize> = (0..n)
         .filter(|&i| p.user.slide && s[i].t >= p.user.slide_start_s)
         .collect();
@@ -575,7 +575,7 @@ pub fn slot_metrics(p: &SlotParams, r: &RunRecord) -> SlotMetrics {
     let stalled = min_travel.is_finite() && min_travel < p.metrics.jam_min_travel_m;
     let first_contact = s
         .iter()
-        .find(|x| x.contacts.iter().any(|c| *c > 0))
+        .find(|x| x.contacts_per_primitive.iter().any(|c| *c > 0))
         .map(|x| x.t)
         .unwrap_or(f64::NAN);
     SlotMetrics {
@@ -592,7 +592,7 @@ pub fn slot_metrics(p: &SlotParams, r: &RunRecord) -> SlotMetrics {
         max_contact_force_filtered_n: filt,
         max_contact_torque_nm: metrics::max(
             &s.iter()
-                .map(|x| x.contact_torque.norm())
+                .map(|x| x.contact_torque_endpoint.norm())
                 .collect::<Vec<_>>(),
         ),
         slide_distance_m: slide_distance,
@@ -642,7 +642,7 @@ fn outcome(name: &str, p: &SlotParams, r: &RunRecord) -> Outcome {
                 &r.samples
                     .iter()
                     .filter(|x| x.t >= a && x.t < b)
-                    .map(|x| x.contact_force.x.abs())
+                    .map(|x| x.contact_force_endpoint.x.abs())
                     .collect::<Vec<_>>(),
             )
         };
@@ -1068,9 +1068,9 @@ fn slide_plot(p: &SlotParams, r: &RunRecord) -> Plot {
         }
         next += p.metrics.arrow_period_s;
         let e = endpoint_in_mating(r, s);
-        let rot = s.payload_in_mating.rotation;
-        let fc = rot * s.contact_force;
-        let fu = rot * s.user_force;
+        let rot = s.payload_in_task.rotation;
+        let fc = rot * s.contact_force_endpoint;
+        let fu = rot * s.user_handle.force;
         let kc = k * p.metrics.contact_arrow_scale;
         arrows.push(Arrow {
             at: (e.z, e.x),

@@ -402,7 +402,8 @@ pub fn spiral_metrics(p: &SpiralExperimentParams, r: &RunRecord) -> SpiralMetric
         let speed = (v2.0 * v2.0 + v2.1 * v2.1).sqrt();
         let s = &r.samples[i];
         // Commanded direction: the in-plane user force, turned into the wing axes.
-        let f = s.payload_in_mating.rotation * Vector3::new(s.user_force.x, 0.0, s.user_force.z);
+        let f = s.payload_in_task.rotation
+            * Vector3::new(s.user_handle.force.x, 0.0, s.user_handle.force.z);
         let fm = (f.x * f.x + f.z * f.z).sqrt();
         if speed < m.direction_min_speed_m_s || fm <= 0.0 {
             continue;
@@ -412,7 +413,7 @@ pub fn spiral_metrics(p: &SpiralExperimentParams, r: &RunRecord) -> SpiralMetric
     }
     let normal: Vec<f64> = window
         .iter()
-        .map(|&i| -r.samples[i].contact_force.y)
+        .map(|&i| -r.samples[i].contact_force_endpoint.y)
         .collect();
     SpiralMetrics {
         covered_area_m2: covered,
@@ -629,12 +630,15 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         x_label: "time (s)".into(),
         y_label: "force (N)".into(),
         series: vec![
-            PlotSeries::line("user X", plots::trace(&fric, |s| s.user_force.x)),
-            PlotSeries::line("user Y (up)", plots::trace(&fric, |s| s.user_force.y)),
-            PlotSeries::line("user Z", plots::trace(&fric, |s| s.user_force.z)),
+            PlotSeries::line("user X", plots::trace(&fric, |s| s.user_handle.force.x)),
+            PlotSeries::line(
+                "user Y (up)",
+                plots::trace(&fric, |s| s.user_handle.force.y),
+            ),
+            PlotSeries::line("user Z", plots::trace(&fric, |s| s.user_handle.force.z)),
             PlotSeries::line(
                 "contact normal (−Y)",
-                plots::trace(&fric, |s| -s.contact_force.y),
+                plots::trace(&fric, |s| -s.contact_force_endpoint.y),
             ),
         ],
         ..Default::default()
