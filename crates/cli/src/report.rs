@@ -146,10 +146,14 @@ fn section_html(e: &Entry, html: &mut String) {
                     ),
                     None => (String::new(), String::new()),
                 };
+                let value = match (v, o.unit(k)) {
+                    (MetricValue::Number(_), Some(u)) => format!("{} {u}", fmt_metric(v)),
+                    _ => fmt_metric(v),
+                };
                 html.push_str(&format!(
                     "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
                     esc(k),
-                    esc(&fmt_metric(v)),
+                    esc(&value),
                     esc(&tval),
                     esc(&src)
                 ));

@@ -43,8 +43,11 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, String> {
         );
     } else {
         for (k, v) in &outcome.metrics {
+            let unit = outcome.unit(k).unwrap_or("");
             match v {
-                heavylift_experiments::MetricValue::Number(x) => println!("{k:<45} {x:.6}"),
+                heavylift_experiments::MetricValue::Number(x) => {
+                    println!("{k:<45} {x:.6} {unit}")
+                }
                 heavylift_experiments::MetricValue::Bool(b) => println!("{k:<45} {b}"),
             }
         }

@@ -138,9 +138,20 @@ fn run_json_is_one_object_with_the_stable_keys_and_out_is_deterministic() {
         );
         assert_eq!(v["experiment"], "plant-contact-press");
         assert!(v["metrics"].is_object() && !v["metrics"].as_object().unwrap().is_empty());
+        // `metrics` stays name -> number; `units` gives every metric's unit by the same name.
+        let units = v["units"].as_object().expect("units object");
         for (k, m) in v["metrics"].as_object().unwrap() {
             assert!(m.is_number() || m.is_boolean(), "metric {k} = {m}");
+            let u = units
+                .get(k)
+                .and_then(Value::as_str)
+                .unwrap_or_else(|| panic!("metric {k} has no unit"));
+            assert!(!u.is_empty(), "metric {k}: empty unit");
+            assert_eq!(m.is_boolean(), u == "bool", "metric {k}: unit {u} for {m}");
         }
+        assert_eq!(units.len(), v["metrics"].as_object().unwrap().len());
+        assert_eq!(units["applied_force_n"], "N");
+        assert_eq!(units["penetration_m"], "m");
         let checks = v["checks"].as_array().expect("checks array");
         assert!(!checks.is_empty());
         for c in checks {

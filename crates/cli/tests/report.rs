@@ -5,6 +5,8 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
+use heavylift_experiments::outcome::{is_known_unit, unit_implied_by_name};
+
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_heavylift")
 }
@@ -57,6 +59,18 @@ fn report_writes_page_summary_and_folders() {
             summary["experiments"][name]["metrics"].is_object(),
             "{name} in summary.json"
         );
+        // Every metric has a known unit that agrees with its name (runtime-chosen units
+        // such as a joint's N or N·m included).
+        let metrics = summary["experiments"][name]["metrics"].as_object().unwrap();
+        let units = summary["experiments"][name]["units"].as_object().unwrap();
+        assert_eq!(metrics.len(), units.len(), "{name}: a metric without unit");
+        for (k, u) in units {
+            let u = u.as_str().unwrap();
+            assert!(is_known_unit(u), "{name}.{k}: unknown unit {u}");
+            if let Some(implied) = unit_implied_by_name(k) {
+                assert_eq!(u, implied, "{name}.{k}");
+            }
+        }
         let folder = dir.join(name);
         assert!(folder.join("result.json").exists() && folder.join("config.toml").exists());
         let svgs = std::fs::read_dir(&folder)

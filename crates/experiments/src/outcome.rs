@@ -5,7 +5,99 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 use serde_json::{json, Value};
 
-/// A metric value: a number (SI units, named in the metric) or a boolean.
+/// The units a metric may declare ([`Outcome::metric`]), each with what it means. SI where
+/// the thesis allows; `in·lbf` and its inverse only for the thesis's Table 2 friction
+/// parameters, which the thesis states in those units. `bool` is the unit of every flag.
+pub const UNITS: &[(&str, &str)] = &[
+    ("m", "metre"),
+    ("m²", "square metre"),
+    ("m/s", "metre per second"),
+    ("m/s²", "metre per second squared"),
+    ("rad", "radian"),
+    ("rad/s", "radian per second"),
+    ("deg", "degree (angles the thesis states in degrees)"),
+    ("s", "second"),
+    (
+        "1/s",
+        "per second (a rate of change of a dimensionless quantity)",
+    ),
+    ("Hz", "hertz"),
+    ("kg", "kilogram"),
+    ("N", "newton"),
+    ("N·m", "newton metre"),
+    ("N/m", "newton per metre (stiffness)"),
+    ("N·s/m", "newton second per metre (damping)"),
+    (
+        "N·m·s/rad",
+        "newton metre second per radian (rotary damping)",
+    ),
+    ("s/rad", "second per radian"),
+    ("in·lbf", "inch pound-force (thesis Table 2)"),
+    ("1/(in·lbf)", "per inch pound-force (thesis Table 2)"),
+    ("%", "percent"),
+    ("1", "dimensionless ratio, fraction or coefficient"),
+    ("count", "a number of things (printed as an integer)"),
+    (
+        "index",
+        "a 1-based identifier, e.g. of a joint or actuator (printed as an integer)",
+    ),
+    ("bool", "a flag (true/false); only flags have it"),
+];
+
+/// Whether `unit` is one of [`UNITS`].
+pub fn is_known_unit(unit: &str) -> bool {
+    UNITS.iter().any(|(u, _)| *u == unit)
+}
+
+/// The unit a metric's name implies by the naming convention (a `_m`, `_n`, `_nm`, `_s`,
+/// `_pct`, `_deg`, `_rad_s`, `_n_per_m`, ... token, the last one in the name winning), or
+/// `None` when the name carries no unit token. A test checks that every metric's declared
+/// unit agrees with its name.
+pub fn unit_implied_by_name(name: &str) -> Option<&'static str> {
+    // Longest tokens first so `n_per_m` wins over `m` at the same end position.
+    const TOKENS: &[(&str, &str)] = &[
+        ("n_s_per_m", "N·s/m"),
+        ("n_per_m", "N/m"),
+        ("m_s2", "m/s²"),
+        ("rad_s", "rad/s"),
+        ("m_s", "m/s"),
+        ("per_s", "1/s"),
+        ("m2", "m²"),
+        ("nm", "N·m"),
+        ("pct", "%"),
+        ("deg", "deg"),
+        ("rad", "rad"),
+        ("hz", "Hz"),
+        ("kg", "kg"),
+        ("n", "N"),
+        ("m", "m"),
+        ("s", "s"),
+    ];
+    let lower = name.to_ascii_lowercase();
+    let words: Vec<&str> = lower
+        .split(|c: char| !c.is_ascii_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .collect();
+    let mut best: Option<(usize, usize, &'static str)> = None; // (end word, length, unit)
+    for (token, unit) in TOKENS {
+        let parts: Vec<&str> = token.split('_').collect();
+        for start in 0..words.len() {
+            let end = start + parts.len();
+            if end <= words.len() && words[start..end] == parts[..] {
+                let better = match best {
+                    None => true,
+                    Some((e, l, _)) => end > e || (end == e && parts.len() > l),
+                };
+                if better {
+                    best = Some((end, parts.len(), unit));
+                }
+            }
+        }
+    }
+    best.map(|(_, _, u)| u)
+}
+
+/// A metric value: a number (its unit in [`Outcome::units`]) or a boolean.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum MetricValue {
@@ -114,6 +206,8 @@ pub struct Outcome {
     pub experiment: String,
     /// Metrics by dotted name.
     pub metrics: BTreeMap<String, MetricValue>,
+    /// The unit of every metric, by the same names (one of [`UNITS`]; `bool` for flags).
+    pub units: BTreeMap<String, &'static str>,
     /// Checks.
     pub checks: Vec<Check>,
     /// Recorded series (written by `--out`).
@@ -133,14 +227,59 @@ impl Outcome {
         }
     }
 
-    /// Record a numeric metric.
-    pub fn metric(&mut self, name: impl Into<String>, value: f64) {
-        self.metrics.insert(name.into(), MetricValue::Number(value));
+    /// Record a numeric metric with its unit, one of [`UNITS`] (`"m"`, `"N"`, `"N·m"`, `"s"`,
+    /// `"%"`, `"1"` for a ratio, `"count"`, ...). The unit must agree with a unit token in the
+    /// name (`_m`, `_n`, `_pct`, ...); [`Outcome::unit_problems`] lists any that do not.
+    pub fn metric(&mut self, name: impl Into<String>, value: f64, unit: &'static str) {
+        let name = name.into();
+        self.units.insert(name.clone(), unit);
+        self.metrics.insert(name, MetricValue::Number(value));
     }
 
-    /// Record a boolean metric.
+    /// Record a boolean metric (its unit is `bool`).
     pub fn flag(&mut self, name: impl Into<String>, value: bool) {
-        self.metrics.insert(name.into(), MetricValue::Bool(value));
+        let name = name.into();
+        self.units.insert(name.clone(), "bool");
+        self.metrics.insert(name, MetricValue::Bool(value));
+    }
+
+    /// The unit of a metric (`None` when no such metric was recorded).
+    pub fn unit(&self, metric: &str) -> Option<&'static str> {
+        self.units.get(metric).copied()
+    }
+
+    /// Every metric whose unit is unknown, missing, or contradicts its name, with why; empty
+    /// for a well-formed outcome (tests assert it for every experiment they run).
+    pub fn unit_problems(&self) -> Vec<String> {
+        let mut problems = Vec::new();
+        for (name, value) in &self.metrics {
+            let Some(unit) = self.unit(name) else {
+                problems.push(format!("{name}: no unit"));
+                continue;
+            };
+            if !is_known_unit(unit) {
+                problems.push(format!("{name}: unknown unit `{unit}`"));
+            }
+            match value {
+                MetricValue::Bool(_) if unit != "bool" => {
+                    problems.push(format!("{name}: a flag with unit `{unit}`"));
+                }
+                MetricValue::Number(_) if unit == "bool" => {
+                    problems.push(format!("{name}: a number with unit `bool`"));
+                }
+                MetricValue::Number(_) => {
+                    if let Some(implied) = unit_implied_by_name(name) {
+                        if implied != unit {
+                            problems.push(format!(
+                                "{name}: unit `{unit}` but the name says `{implied}`"
+                            ));
+                        }
+                    }
+                }
+                MetricValue::Bool(_) => {}
+            }
+        }
+        problems
     }
 
     /// Check a recorded numeric metric against a limit with `op` (`<`, `<=`, `>`, `>=`).
@@ -218,9 +357,16 @@ impl Outcome {
             .iter()
             .map(|c| json!({"name": c.name, "value": c.value.to_json(), "limit": c.limit.to_json(), "op": c.op, "pass": c.pass}))
             .collect();
+        let units: serde_json::Map<String, Value> = self
+            .units
+            .iter()
+            .filter(|(k, _)| self.metrics.contains_key(*k))
+            .map(|(k, u)| (k.clone(), json!(u)))
+            .collect();
         json!({
             "experiment": self.experiment,
             "metrics": metrics,
+            "units": units,
             "checks": checks,
             "pass": self.pass(),
             "notes": self.notes,

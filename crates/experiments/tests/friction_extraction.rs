@@ -28,6 +28,8 @@ fn col(s: &Series, c: &str) -> Vec<f64> {
 #[test]
 fn friction_extraction_runs_and_reports_tables_2_to_4() {
     let (_, o) = run_experiment("friction-extraction", &[]).unwrap();
+    assert!(o.unit_problems().is_empty(), "{:?}", o.unit_problems());
+    assert_eq!(o.unit("alpha2.j4"), Some("in·lbf"));
     let table24 = [
         MotorTorqueFriction::joint4(),
         MotorTorqueFriction::joint5(),

@@ -754,38 +754,49 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let tol = p.identification.tolerance_pct;
 
     let mut out = Outcome::new("environment-step");
-    out.metric("identified_stiffness_n_per_m", id.stiffness);
-    out.metric("configured_stiffness_n_per_m", k_cfg);
-    out.metric("stiffness_error_pct", pct_error(id.stiffness, k_cfg));
-    out.metric("identified_damping_n_s_per_m", id.environment_damping);
-    out.metric("configured_damping_n_s_per_m", b_cfg);
+    out.metric("identified_stiffness_n_per_m", id.stiffness, "N/m");
+    out.metric("configured_stiffness_n_per_m", k_cfg, "N/m");
+    out.metric("stiffness_error_pct", pct_error(id.stiffness, k_cfg), "%");
+    out.metric(
+        "identified_damping_n_s_per_m",
+        id.environment_damping,
+        "N·s/m",
+    );
+    out.metric("configured_damping_n_s_per_m", b_cfg, "N·s/m");
     out.metric(
         "damping_error_pct",
         pct_error(id.environment_damping, b_cfg),
+        "%",
     );
-    out.metric("natural_frequency_hz", id.natural_frequency_hz);
-    out.metric("model_natural_frequency_hz", expected_fn);
-    out.metric("damped_frequency_hz", id.damped_frequency_hz);
-    out.metric("damping_ratio", id.damping_ratio);
-    out.metric("log_decrement", id.log_decrement);
-    out.metric("identified_robot_mass_kg", id.robot_mass);
-    out.metric("model_robot_mass_kg", expected_robot_mass);
+    out.metric("natural_frequency_hz", id.natural_frequency_hz, "Hz");
+    out.metric("model_natural_frequency_hz", expected_fn, "Hz");
+    out.metric("damped_frequency_hz", id.damped_frequency_hz, "Hz");
+    out.metric("damping_ratio", id.damping_ratio, "1");
+    out.metric("log_decrement", id.log_decrement, "1");
+    out.metric("identified_robot_mass_kg", id.robot_mass, "kg");
+    out.metric("model_robot_mass_kg", expected_robot_mass, "kg");
     out.metric(
         "robot_mass_error_pct",
         pct_error(id.robot_mass, expected_robot_mass),
+        "%",
     );
-    out.metric("oscillating_mass_kg", id.oscillating_mass);
-    out.metric("model_pad_mass_kg", m_pad);
+    out.metric("oscillating_mass_kg", id.oscillating_mass, "kg");
+    out.metric("model_pad_mass_kg", m_pad, "kg");
     out.metric(
         "oscillating_mass_error_pct",
         pct_error(id.oscillating_mass, m_pad),
+        "%",
     );
-    out.metric("payload_mass_kg", payload_mass);
-    out.metric("regression_damping_n_s_per_m", id.regression_damping);
-    out.metric("stiffness_fit_r2", id.stiffness_fit_r2);
-    out.metric("steady_force_n", id.steady_force);
-    out.metric("peaks_used", id.peaks.len() as f64);
-    out.metric("max_penetration_m", max_penetration);
+    out.metric("payload_mass_kg", payload_mass, "kg");
+    out.metric(
+        "regression_damping_n_s_per_m",
+        id.regression_damping,
+        "N·s/m",
+    );
+    out.metric("stiffness_fit_r2", id.stiffness_fit_r2, "1");
+    out.metric("steady_force_n", id.steady_force, "N");
+    out.metric("peaks_used", id.peaks.len() as f64, "count");
+    out.metric("max_penetration_m", max_penetration, "m");
     out.flag("contact_kept_after_ramp", !lost_contact_after_ramp);
     out.check("stiffness_error_pct", "<", tol);
     out.check("damping_error_pct", "<", tol);

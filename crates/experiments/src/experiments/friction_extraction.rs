@@ -72,6 +72,9 @@ use crate::{ConfigError, ExperimentConfig, Outcome, Plot, Series};
 /// The embedded TOML.
 pub const TOML: &str = include_str!("../../../../experiments/friction-extraction.toml");
 
+/// Units of the motor-torque friction law's `[α1, α2, α3, α4]` (thesis eq. 3.6, Table 2).
+const ALPHA_UNITS: [&str; 4] = ["s/rad", "in·lbf", "1", "1/(in·lbf)"];
+
 /// Registry entry.
 pub const ENTRY: ExperimentEntry = ExperimentEntry {
     name: "friction-extraction",
@@ -677,21 +680,37 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         let a = law.alphas();
         let ta = truth.alphas();
         for i in 0..4 {
-            out.metric(format!("alpha{}.{name}", i + 1), ok(a[i]));
-            out.metric(format!("true_alpha{}.{name}", i + 1), ta[i]);
+            out.metric(format!("alpha{}.{name}", i + 1), ok(a[i]), ALPHA_UNITS[i]);
+            out.metric(format!("true_alpha{}.{name}", i + 1), ta[i], ALPHA_UNITS[i]);
         }
-        out.metric(format!("fit_error_pct_mean.{name}"), ok(pts.pct_mean));
-        out.metric(format!("fit_error_pct_max.{name}"), ok(pts.pct_max));
-        out.metric(format!("fit_error_nm_mean.{name}"), ok(pts.abs_mean));
-        out.metric(format!("fit_error_nm_max.{name}"), ok(pts.abs_max));
-        out.metric(format!("range_error_pct_min.{name}"), ok(map.min));
-        out.metric(format!("range_error_pct_max.{name}"), ok(map.max));
-        out.metric(format!("range_error_pct_mean.{name}"), ok(map.mean));
-        out.metric(format!("ff_range_error_pct_min.{name}"), ok(ff_map.min));
-        out.metric(format!("ff_range_error_pct_max.{name}"), ok(ff_map.max));
-        out.metric(format!("range_torque_max_nm.{name}"), spec.torque_max);
-        out.metric(format!("range_velocity_max_rad_s.{name}"), v_max);
-        out.metric(format!("recorded_velocity_max_rad_s.{name}"), v_rec);
+        out.metric(format!("fit_error_pct_mean.{name}"), ok(pts.pct_mean), "%");
+        out.metric(format!("fit_error_pct_max.{name}"), ok(pts.pct_max), "%");
+        out.metric(format!("fit_error_nm_mean.{name}"), ok(pts.abs_mean), "N·m");
+        out.metric(format!("fit_error_nm_max.{name}"), ok(pts.abs_max), "N·m");
+        out.metric(format!("range_error_pct_min.{name}"), ok(map.min), "%");
+        out.metric(format!("range_error_pct_max.{name}"), ok(map.max), "%");
+        out.metric(format!("range_error_pct_mean.{name}"), ok(map.mean), "%");
+        out.metric(
+            format!("ff_range_error_pct_min.{name}"),
+            ok(ff_map.min),
+            "%",
+        );
+        out.metric(
+            format!("ff_range_error_pct_max.{name}"),
+            ok(ff_map.max),
+            "%",
+        );
+        out.metric(
+            format!("range_torque_max_nm.{name}"),
+            spec.torque_max,
+            "N·m",
+        );
+        out.metric(format!("range_velocity_max_rad_s.{name}"), v_max, "rad/s");
+        out.metric(
+            format!("recorded_velocity_max_rad_s.{name}"),
+            v_rec,
+            "rad/s",
+        );
         // The other reading of the velocity range (module doc).
         let (other, v_other) = match p.range.velocity {
             VelocityRange::Recorded => ("limit", v_limit),
@@ -699,18 +718,42 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         };
         let alt = range_error(&fitted_law, &true_law, &grid(v_other), 1.0)
             .map_err(|e| RunError::Failed(format!("joint {} range: {e}", j + 1)))?;
-        out.metric(format!("{other}_range_error_pct_min.{name}"), ok(alt.min));
-        out.metric(format!("{other}_range_error_pct_max.{name}"), ok(alt.max));
-        out.metric(format!("{other}_range_error_pct_mean.{name}"), ok(alt.mean));
-        out.metric(format!("fit_points.{name}"), fit.samples.len() as f64);
-        out.metric(format!("recorded_points.{name}"), rec.len() as f64);
+        out.metric(
+            format!("{other}_range_error_pct_min.{name}"),
+            ok(alt.min),
+            "%",
+        );
+        out.metric(
+            format!("{other}_range_error_pct_max.{name}"),
+            ok(alt.max),
+            "%",
+        );
+        out.metric(
+            format!("{other}_range_error_pct_mean.{name}"),
+            ok(alt.mean),
+            "%",
+        );
+        out.metric(
+            format!("fit_points.{name}"),
+            fit.samples.len() as f64,
+            "count",
+        );
+        out.metric(format!("recorded_points.{name}"), rec.len() as f64, "count");
         if let Some(Some(st)) = fit.stats.first() {
-            out.metric(format!("fit_residual_rms_nm.{name}"), st.residual_rms);
-            out.metric(format!("fit_condition.{name}"), st.condition_jtj);
+            out.metric(
+                format!("fit_residual_rms_nm.{name}"),
+                st.residual_rms,
+                "N·m",
+            );
+            out.metric(format!("fit_condition.{name}"), st.condition_jtj, "1");
             // Standard errors (0 where a parameter ended on a bound): how well the data
             // determine each parameter.
             for (i, se) in st.std_errors.iter().enumerate().take(4) {
-                out.metric(format!("alpha{}_std_error.{name}", i + 1), *se);
+                out.metric(
+                    format!("alpha{}_std_error.{name}", i + 1),
+                    *se,
+                    ALPHA_UNITS[i],
+                );
                 let at = st.at_bound.get(i).copied().unwrap_or(false);
                 out.flag(format!("alpha{}_at_bound.{name}", i + 1), at);
             }
@@ -727,6 +770,7 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         out.metric(
             format!("estimate_error_pct_mean.{name}"),
             crate::metrics::mean(&est),
+            "%",
         );
         results.push(JointResult {
             joint: j,
@@ -793,29 +837,64 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         let stale = range_error(&FrictionLaw::MotorTorque(r.law), &tl, &r.spec, 1.0)
             .map_err(|e| RunError::Failed(format!("drift joint {}: {e}", j + 1)))?;
         let ok = |v: f64| if fit.fitted { v } else { f64::NAN };
-        out.metric(format!("drift_range_error_pct_min.{name}"), ok(map.min));
-        out.metric(format!("drift_range_error_pct_max.{name}"), ok(map.max));
-        out.metric(format!("drift_range_error_pct_mean.{name}"), ok(map.mean));
+        out.metric(
+            format!("drift_range_error_pct_min.{name}"),
+            ok(map.min),
+            "%",
+        );
+        out.metric(
+            format!("drift_range_error_pct_max.{name}"),
+            ok(map.max),
+            "%",
+        );
+        out.metric(
+            format!("drift_range_error_pct_mean.{name}"),
+            ok(map.mean),
+            "%",
+        );
         out.metric(
             format!("drift_ff_range_error_pct_min.{name}"),
             ok(ff_map.min),
+            "%",
         );
         out.metric(
             format!("drift_ff_range_error_pct_max.{name}"),
             ok(ff_map.max),
+            "%",
         );
-        out.metric(format!("drift_stale_range_error_pct_min.{name}"), stale.min);
-        out.metric(format!("drift_stale_range_error_pct_max.{name}"), stale.max);
+        out.metric(
+            format!("drift_stale_range_error_pct_min.{name}"),
+            stale.min,
+            "%",
+        );
+        out.metric(
+            format!("drift_stale_range_error_pct_max.{name}"),
+            stale.max,
+            "%",
+        );
         let a = law.alphas();
         let ta = truth_end.alphas();
         for i in 0..4 {
-            out.metric(format!("drift_alpha{}.{name}", i + 1), ok(a[i]));
-            out.metric(format!("drift_true_alpha{}.{name}", i + 1), ta[i]);
+            out.metric(
+                format!("drift_alpha{}.{name}", i + 1),
+                ok(a[i]),
+                ALPHA_UNITS[i],
+            );
+            out.metric(
+                format!("drift_true_alpha{}.{name}", i + 1),
+                ta[i],
+                ALPHA_UNITS[i],
+            );
         }
-        out.metric(format!("drift_fit_points.{name}"), fit.samples.len() as f64);
+        out.metric(
+            format!("drift_fit_points.{name}"),
+            fit.samples.len() as f64,
+            "count",
+        );
         out.metric(
             format!("drift_friction_scale_end.{name}"),
             s0 * (1.0 + drift_per_s * t_end),
+            "1",
         );
         let mut s = Series::new(
             &format!("drift_cropped_{name}"),
@@ -846,9 +925,9 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         }
         drift_fits.push((j, law, map, stale));
     }
-    out.metric("drift_per_s", drift_per_s);
-    out.metric("drift_duration_s", total);
-    out.metric("compensation_gain", gain);
+    out.metric("drift_per_s", drift_per_s, "1/s");
+    out.metric("drift_duration_s", total, "s");
+    out.metric("compensation_gain", gain, "1");
 
     // Checks.
     for r in &results {

@@ -608,18 +608,25 @@ pub fn run_breakaway(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
             "N"
         }
     };
+    let displacement_unit = |j: usize| {
+        if model.joints[j].is_angular() {
+            "rad"
+        } else {
+            "m"
+        }
+    };
     for (j, r) in results.iter().enumerate() {
         let Some(r) = r else { continue };
         let name = |m: &str| format!("{m}.j{}", j + 1);
         let err = 100.0 * (r.measured - r.model) / r.model;
-        out.metric(name("breakaway_torque"), r.measured);
-        out.metric(name("model_breakaway_torque"), r.model);
-        out.metric(name("breakaway_error_pct"), err);
-        out.metric(name("resolution"), r.resolution);
-        out.metric(name("resolution_pct"), 100.0 * r.resolution / r.model);
-        out.metric(name("creep_below_breakaway"), r.creep);
+        out.metric(name("breakaway_torque"), r.measured, unit(j));
+        out.metric(name("model_breakaway_torque"), r.model, unit(j));
+        out.metric(name("breakaway_error_pct"), err, "%");
+        out.metric(name("resolution"), r.resolution, unit(j));
+        out.metric(name("resolution_pct"), 100.0 * r.resolution / r.model, "%");
+        out.metric(name("creep_below_breakaway"), r.creep, displacement_unit(j));
         if let Some(k) = r.limiting {
-            out.metric(name("limiting_actuator"), (k + 1) as f64);
+            out.metric(name("limiting_actuator"), (k + 1) as f64, "index");
         }
         let abs_err = err.abs();
         out.check_custom(
@@ -1212,51 +1219,63 @@ pub fn run_contact_press(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     let slide = slide_end - slide_start;
 
     let mut out = Outcome::new("plant-contact-press");
-    out.metric("applied_force_n", f);
-    out.metric("steady_normal_force_n", pe.total_normal_force_n);
+    out.metric("applied_force_n", f, "N");
+    out.metric("steady_normal_force_n", pe.total_normal_force_n, "N");
     out.metric(
         "normal_force_error_pct",
         100.0 * (pe.total_normal_force_n - f).abs() / f,
+        "%",
     );
-    out.metric("penetration_m", pe.max_depth_m);
-    out.metric("expected_penetration_m", expected_pen);
+    out.metric("penetration_m", pe.max_depth_m, "m");
+    out.metric("expected_penetration_m", expected_pen, "m");
     out.metric(
         "penetration_error_pct",
         100.0 * (pe.max_depth_m - expected_pen).abs() / expected_pen,
+        "%",
     );
-    out.metric("press_contacts", pe.contact_count as f64);
-    out.metric("contact_stiffness_n_per_m", p.contact.stiffness_n_per_m);
+    out.metric("press_contacts", pe.contact_count as f64, "count");
+    out.metric(
+        "contact_stiffness_n_per_m",
+        p.contact.stiffness_n_per_m,
+        "N/m",
+    );
     out.metric(
         "total_contact_stiffness_n_per_m",
         pe.normal_stiffness_n_per_m,
+        "N/m",
     );
-    out.metric("static_friction_coefficient", mu_s);
-    out.metric("mu_s_times_n", mu_s * f);
-    out.metric("stick_tangential_load_n", t_stick);
-    out.metric("stick_friction_force_n", stick_friction);
-    out.metric("stick_creep_m", creep);
-    out.metric("stick_sliding_contacts", stick_sliding as f64);
+    out.metric("static_friction_coefficient", mu_s, "1");
+    out.metric("mu_s_times_n", mu_s * f, "N");
+    out.metric("stick_tangential_load_n", t_stick, "N");
+    out.metric("stick_friction_force_n", stick_friction, "N");
+    out.metric("stick_creep_m", creep, "m");
+    out.metric("stick_sliding_contacts", stick_sliding as f64, "count");
     out.flag(
         "stick_holds",
         creep < p.checks.creep_limit_m && stick_sliding == 0,
     );
-    out.metric("slide_tangential_load_n", t_slide);
-    out.metric("slide_distance_m", slide);
-    out.metric("slide_sliding_contacts", c_end.sliding_count as f64);
-    out.metric("slide_contacts", c_end.contact_count as f64);
+    out.metric("slide_tangential_load_n", t_slide, "N");
+    out.metric("slide_distance_m", slide, "m");
+    out.metric(
+        "slide_sliding_contacts",
+        c_end.sliding_count as f64,
+        "count",
+    );
+    out.metric("slide_contacts", c_end.contact_count as f64, "count");
     out.flag(
         "slides",
         slide > p.checks.slide_min_m
             && c_end.contact_count > 0
             && c_end.sliding_count == c_end.contact_count,
     );
-    out.metric("dynamic_friction_coefficient", mu_d);
-    out.metric("sliding_friction_ratio", ratio);
+    out.metric("dynamic_friction_coefficient", mu_d, "1");
+    out.metric("sliding_friction_ratio", ratio, "1");
     out.metric(
         "sliding_friction_ratio_error_pct",
         100.0 * (ratio - mu_d).abs() / mu_d,
+        "%",
     );
-    out.metric("sliding_friction_ratio_net", ratio_net);
+    out.metric("sliding_friction_ratio_net", ratio_net, "1");
     out.check(
         "normal_force_error_pct",
         "<",

@@ -528,10 +528,10 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     let first_end = segments.first().map(|s| s.end_s).unwrap_or(0.0);
     for (name, (e, r)) in RUNS.iter().zip(errors.iter().zip(&recs)) {
         let mx = max(e);
-        out.metric(format!("max_tracking_error_m.{name}"), mx);
-        out.metric(format!("mean_tracking_error_m.{name}"), mean(e));
+        out.metric(format!("max_tracking_error_m.{name}"), mx, "m");
+        out.metric(format!("mean_tracking_error_m.{name}"), mean(e), "m");
         if let Some(i) = e.iter().position(|v| *v == mx) {
-            out.metric(format!("max_tracking_error_time_s.{name}"), r.t[i]);
+            out.metric(format!("max_tracking_error_time_s.{name}"), r.t[i], "s");
         }
         let later: Vec<f64> =
             r.t.iter()
@@ -542,10 +542,11 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         out.metric(
             format!("max_tracking_error_after_first_segment_m.{name}"),
             max(&later),
+            "m",
         );
     }
-    out.metric("tracking_goal_m", p.metric.goal_m);
-    out.metric("min_singularity_measure", recs[2].min_measure);
+    out.metric("tracking_goal_m", p.metric.goal_m, "m");
+    out.metric("min_singularity_measure", recs[2].min_measure, "1");
     // Figure 21: joint-6 estimate against the true friction while moving (compensated run).
     let thr = p.metric.joint6_speed_threshold_rad_s;
     let mut rel: Vec<f64> = recs[2]
@@ -556,7 +557,7 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         .collect();
     rel.sort_by(f64::total_cmp);
     let median = rel.get(rel.len() / 2).copied().unwrap_or(f64::NAN);
-    out.metric("joint6_estimate_error_pct_median", median);
+    out.metric("joint6_estimate_error_pct_median", median, "%");
     // The desired paths of the three runs coincide (a function of the commands only).
     let path_spread = recs
         .iter()
@@ -568,7 +569,7 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
                 .map(|(a, b)| (a - b).norm())
         })
         .fold(0.0, f64::max);
-    out.metric("desired_path_spread_m", path_spread);
+    out.metric("desired_path_spread_m", path_spread, "m");
     out.check("max_tracking_error_m.compensated", "<", p.metric.goal_m);
     out.check("max_tracking_error_m.uncompensated", ">", p.metric.goal_m);
     out.notes.push(

@@ -627,52 +627,82 @@ fn hold_part(p: &Params, s: &Setup, out: &mut Outcome, share: f64) -> Result<(),
                 .map(|(_, v)| *v)
                 .collect::<Vec<_>>())
         };
-        out.metric(format!("hold.rms_position_error_m.{name}"), pos[k]);
+        out.metric(format!("hold.rms_position_error_m.{name}"), pos[k], "m");
         out.metric(
             format!("hold.max_position_error_m.{name}"),
             later(&r.pos_err),
+            "m",
         );
-        out.metric(format!("hold.rms_orientation_error_rad.{name}"), ori[k]);
+        out.metric(
+            format!("hold.rms_orientation_error_rad.{name}"),
+            ori[k],
+            "rad",
+        );
         out.metric(
             format!("hold.max_orientation_error_rad.{name}"),
             later(&r.ori_err),
+            "rad",
         );
     }
     out.metric(
         "disturbance_compensated_pct",
         compensated_pct(pos[0], pos[1], pos[2]),
+        "%",
     );
     out.metric(
         "orientation_disturbance_compensated_pct",
         compensated_pct(ori[0], ori[1], ori[2]),
+        "%",
     );
     out.metric(
         "disturbance_compensated_pct.gyro",
         compensated_pct(pos[3], pos[1], pos[2]),
+        "%",
     );
     out.metric(
         "orientation_disturbance_compensated_pct.gyro",
         compensated_pct(ori[3], ori[1], ori[2]),
+        "%",
     );
 
     // Torques (compensated run, true q).
     let a = &recs[0];
     let idx: Vec<usize> = (0..a.t.len()).filter(|&i| a.t[i] >= from).collect();
     let mut worst = f64::INFINITY;
+    let torque_unit = |j: usize| {
+        if s.model.joints[j].is_angular() {
+            "N·m"
+        } else {
+            "N"
+        }
+    };
     for j in 0..6 {
         let [residual, disturbance, rotational] = joint_torque_rms(a, from, j);
         let pct = 100.0 * (1.0 - residual / disturbance);
         worst = worst.min(pct);
         let jn = j + 1;
-        out.metric(format!("torque_residual_rms.j{jn}"), residual);
-        out.metric(format!("torque_disturbance_rms.j{jn}"), disturbance);
-        out.metric(format!("torque_disturbance_compensated_pct.j{jn}"), pct);
+        out.metric(
+            format!("torque_residual_rms.j{jn}"),
+            residual,
+            torque_unit(j),
+        );
+        out.metric(
+            format!("torque_disturbance_rms.j{jn}"),
+            disturbance,
+            torque_unit(j),
+        );
+        out.metric(
+            format!("torque_disturbance_compensated_pct.j{jn}"),
+            pct,
+            "%",
+        );
         out.metric(
             format!("rotational_share_pct.j{jn}"),
             100.0 * rotational / disturbance,
+            "%",
         );
     }
-    out.metric("torque_disturbance_compensated_pct.min", worst);
+    out.metric("torque_disturbance_compensated_pct.min", worst, "%");
     // The same with the gyro term (GravityMode::AccelerometerAndGyro).
     let mut worst_b = f64::INFINITY;
     for j in 0..6 {
@@ -682,35 +712,44 @@ fn hold_part(p: &Params, s: &Setup, out: &mut Outcome, share: f64) -> Result<(),
         out.metric(
             format!("torque_disturbance_compensated_pct.j{}.gyro", j + 1),
             pct,
+            "%",
         );
     }
-    out.metric("torque_disturbance_compensated_pct.min.gyro", worst_b);
+    out.metric("torque_disturbance_compensated_pct.min.gyro", worst_b, "%");
 
     // The sea state as it was, and the apparent gravity the controller used.
     let pick = |k: usize| -> Vec<f64> { idx.iter().map(|&i| a.rph[i][k]).collect() };
-    for (k, name) in ["roll_rad", "pitch_rad", "heave_m"].iter().enumerate() {
+    for (k, (name, unit)) in [("roll_rad", "rad"), ("pitch_rad", "rad"), ("heave_m", "m")]
+        .into_iter()
+        .enumerate()
+    {
         let v = pick(k);
         let m = mean(&v);
         let sd = rms(&v.iter().map(|x| x - m).collect::<Vec<_>>());
-        out.metric(format!("sea.significant_{name}"), 2.0 * sd);
+        out.metric(format!("sea.significant_{name}"), 2.0 * sd, unit);
         out.metric(
             format!("sea.max_abs_{name}"),
             max(&v.iter().map(|x| x.abs()).collect::<Vec<_>>()),
+            unit,
         );
     }
     let g0 = s.model.gravity;
     let tilt: Vec<f64> = idx.iter().map(|&i| a.g_true[i].angle(&g0)).collect();
-    out.metric("sea.max_apparent_gravity_tilt_rad", max(&tilt));
+    out.metric("sea.max_apparent_gravity_tilt_rad", max(&tilt), "rad");
     let dmag: Vec<f64> = idx
         .iter()
         .map(|&i| a.g_true[i].norm() - g0.norm())
         .collect();
-    out.metric("sea.rms_apparent_gravity_magnitude_change_m_s2", rms(&dmag));
+    out.metric(
+        "sea.rms_apparent_gravity_magnitude_change_m_s2",
+        rms(&dmag),
+        "m/s²",
+    );
     let gerr: Vec<f64> = idx
         .iter()
         .map(|&i| (a.g_used[i] - a.g_true[i]).norm())
         .collect();
-    out.metric("apparent_gravity_error_rms_m_s2", rms(&gerr));
+    out.metric("apparent_gravity_error_rms_m_s2", rms(&gerr), "m/s²");
 
     // Series.
     let mut cols: Vec<String> = vec!["t_s".into()];
@@ -942,10 +981,10 @@ fn task_part(
         let e = perpendicular_tracking_error(&r.actual[first..], &r.desired[first..], back, ahead);
         let t: Vec<f64> = r.t[first..].iter().map(|t| t - pre).collect();
         let mx = max(&e);
-        out.metric(format!("max_tracking_error_m.{name}"), mx);
-        out.metric(format!("mean_tracking_error_m.{name}"), mean(&e));
+        out.metric(format!("max_tracking_error_m.{name}"), mx, "m");
+        out.metric(format!("mean_tracking_error_m.{name}"), mean(&e), "m");
         if let Some(i) = e.iter().position(|v| *v == mx) {
-            out.metric(format!("max_tracking_error_time_s.{name}"), t[i]);
+            out.metric(format!("max_tracking_error_time_s.{name}"), t[i], "s");
         }
         // As representative-task: after the first segment the observers have learnt (their
         // start-up spike in the lift dominates the max on any deck).
@@ -958,6 +997,7 @@ fn task_part(
         out.metric(
             format!("max_tracking_error_after_first_segment_m.{name}"),
             max(&later),
+            "m",
         );
         errors.push((*name, e));
         times.push(t);
@@ -969,9 +1009,9 @@ fn task_part(
             .unwrap_or(f64::NAN)
     };
     let ratio = num(out, "max_tracking_error_m.ship") / num(out, "max_tracking_error_m.still");
-    out.metric("tracking_error_ratio_ship_to_still", ratio);
-    out.metric("tracking_bound_ratio", p.task.bound_ratio);
-    out.metric("tracking_goal_m", s.task.metric.goal_m);
+    out.metric("tracking_error_ratio_ship_to_still", ratio, "1");
+    out.metric("tracking_bound_ratio", p.task.bound_ratio, "1");
+    out.metric("tracking_goal_m", s.task.metric.goal_m, "m");
 
     let mut cols: Vec<String> = vec!["t_task_s".into()];
     for (name, _) in &errors {

@@ -277,23 +277,25 @@ pub fn run_chamfer(config: &ExperimentConfig) -> Result<Outcome, RunError> {
 
     let mut out = Outcome::new("adept-chamfer-insertion");
     out.flag("inserted", inserted);
-    out.metric("insertion_time_s", t_ins);
-    out.metric("impact_time_s", impact - start);
-    out.metric("impact_to_bottom_s", start + t_ins - impact);
-    out.metric("lateral_correction_m", correction);
-    out.metric("initial_offset_m", p.hole.offset_m);
+    out.metric("insertion_time_s", t_ins, "s");
+    out.metric("impact_time_s", impact - start, "s");
+    out.metric("impact_to_bottom_s", start + t_ins - impact, "s");
+    out.metric("lateral_correction_m", correction, "m");
+    out.metric("initial_offset_m", p.hole.offset_m, "m");
     out.metric(
         "final_lateral_offset_m",
         (final_tip.x * final_tip.x + final_tip.z * final_tip.z).sqrt(),
+        "m",
     );
-    out.metric("final_depth_m", final_tip.y);
-    out.metric("peak_lateral_contact_force_n", peak_lateral);
-    out.metric("peak_vertical_contact_force_n", peak_vertical);
+    out.metric("final_depth_m", final_tip.y, "m");
+    out.metric("peak_lateral_contact_force_n", peak_lateral, "N");
+    out.metric("peak_vertical_contact_force_n", peak_vertical, "N");
     out.metric(
         "steady_contact_force_n",
         mean_from(&rec, p.timing.duration_s - 0.5, |s| s.contact_force.z),
+        "N",
     );
-    out.metric("lumped_points", rig.lumped_points as f64);
+    out.metric("lumped_points", rig.lumped_points as f64, "count");
     out.check_flag("inserted", true);
     out.check("impact_to_bottom_s", "<", p.checks.max_impact_to_bottom_s);
     out.notes.extend(run_notes("chamfer", &rec));
@@ -673,14 +675,14 @@ pub fn run_corner(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let law = p.controller.steady_contact_force(f_user, p.contact_gain) / f_user;
     let mut out = Outcome::new("adept-corner-settling");
     out.flag("reached_corner", reached);
-    out.metric("steady_force_ratio", ratio);
-    out.metric("expected_force_ratio", expected);
-    out.metric("law_force_ratio", law);
-    out.metric("force_ratio_error_pct", error_pct(ratio, expected));
-    out.metric("steady_contact_force_n", steady_f);
-    out.metric("force_angle_deg", angle);
-    out.metric("wall_contact_time_s", wall_hit);
-    out.metric("corner_contact_time_s", corner_hit);
+    out.metric("steady_force_ratio", ratio, "1");
+    out.metric("expected_force_ratio", expected, "1");
+    out.metric("law_force_ratio", law, "1");
+    out.metric("force_ratio_error_pct", error_pct(ratio, expected), "%");
+    out.metric("steady_contact_force_n", steady_f, "N");
+    out.metric("force_angle_deg", angle, "deg");
+    out.metric("wall_contact_time_s", wall_hit, "s");
+    out.metric("corner_contact_time_s", corner_hit, "s");
     let slide = rec
         .samples
         .iter()
@@ -688,8 +690,8 @@ pub fn run_corner(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         .zip(last)
         .map(|(a, b)| rel(b).1 - rel(a).1)
         .unwrap_or(f64::NAN);
-    out.metric("slide_along_wall_m", slide);
-    out.metric("lumped_points", rig.lumped_points as f64);
+    out.metric("slide_along_wall_m", slide, "m");
+    out.metric("lumped_points", rig.lumped_points as f64, "count");
     out.check_flag("reached_corner", true);
     out.check("force_ratio_error_pct", "<", p.checks.ratio_tolerance_pct);
     out.check("force_angle_deg", "<", p.checks.max_force_angle_deg);

@@ -392,30 +392,48 @@ fn impact_metrics(
         .last()
         .map(|s| (s.desired - rec.samples[0].endpoint).dot(dir) - r.face_m)
         .unwrap_or(f64::NAN);
-    out.metric(format!("steady_contact_force_n{suffix}"), steady);
-    out.metric(format!("expected_contact_force_n{suffix}"), expected_thesis);
-    out.metric(format!("law_contact_force_n{suffix}"), expected_law);
+    out.metric(format!("steady_contact_force_n{suffix}"), steady, "N");
+    out.metric(
+        format!("expected_contact_force_n{suffix}"),
+        expected_thesis,
+        "N",
+    );
+    out.metric(format!("law_contact_force_n{suffix}"), expected_law, "N");
     out.metric(
         format!("steady_error_pct{suffix}"),
         error_pct(steady, expected_thesis),
+        "%",
     );
     out.metric(
         format!("law_error_pct{suffix}"),
         error_pct(steady, expected_law),
+        "%",
     );
-    out.metric(format!("bounces{suffix}"), bounces as f64);
-    out.metric(format!("bounces_physics{suffix}"), bounces_phys as f64);
-    out.metric(format!("overshoot_pct{suffix}"), overshoot);
-    out.metric(format!("oscillation_index{suffix}"), osc);
-    out.metric(format!("peak_contact_force_n{suffix}"), peak);
-    out.metric(format!("impact_peak_force_n{suffix}"), peak_phys);
-    out.metric(format!("impact_time_s{suffix}"), impact - timing.settle_s);
-    out.metric(format!("impact_speed_m_s{suffix}"), speed);
-    out.metric(format!("settling_time_s{suffix}"), settle);
-    out.metric(format!("post_contact_travel_m{suffix}"), travel);
-    out.metric(format!("mount_travel_m{suffix}"), mount);
-    out.metric(format!("reference_inside_object_m{suffix}"), ref_inside);
-    out.metric(format!("lumped_points{suffix}"), r.lumped as f64);
+    out.metric(format!("bounces{suffix}"), bounces as f64, "count");
+    out.metric(
+        format!("bounces_physics{suffix}"),
+        bounces_phys as f64,
+        "count",
+    );
+    out.metric(format!("overshoot_pct{suffix}"), overshoot, "%");
+    out.metric(format!("oscillation_index{suffix}"), osc, "1");
+    out.metric(format!("peak_contact_force_n{suffix}"), peak, "N");
+    out.metric(format!("impact_peak_force_n{suffix}"), peak_phys, "N");
+    out.metric(
+        format!("impact_time_s{suffix}"),
+        impact - timing.settle_s,
+        "s",
+    );
+    out.metric(format!("impact_speed_m_s{suffix}"), speed, "m/s");
+    out.metric(format!("settling_time_s{suffix}"), settle, "s");
+    out.metric(format!("post_contact_travel_m{suffix}"), travel, "m");
+    out.metric(format!("mount_travel_m{suffix}"), mount, "m");
+    out.metric(
+        format!("reference_inside_object_m{suffix}"),
+        ref_inside,
+        "m",
+    );
+    out.metric(format!("lumped_points{suffix}"), r.lumped as f64, "count");
     (steady, mount)
 }
 
@@ -799,7 +817,7 @@ pub fn run_vertical(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         .get(2)
         .map(|j| 1.0 / (j.pid.kp * k_a))
         .unwrap_or(f64::NAN);
-    out.metric("force_time_constant_s", tau);
+    out.metric("force_time_constant_s", tau, "s");
     out.check("steady_error_pct", "<", p.checks.thesis_tolerance_pct);
     out.notes.extend(run_notes("vertical", &r.rec));
     out.notes.push(

@@ -465,26 +465,27 @@ pub fn run_slot(config: &ExperimentConfig) -> Result<Outcome, RunError> {
             / s.force_n
     };
     let mut out = Outcome::new("adept-slot-sliding");
-    out.metric("slide_distance_m", slide);
-    out.metric("free_travel_m", s.travel_m);
+    out.metric("slide_distance_m", slide, "m");
+    out.metric("free_travel_m", s.travel_m, "m");
     out.flag("reached_end", reached);
-    out.metric("end_contact_time_s", stop_time);
-    out.metric("mean_slide_speed_m_s", slide / stop_time.max(1e-9));
-    out.metric("steady_force_ratio", ratio);
-    out.metric("expected_force_ratio", expected);
-    out.metric("force_ratio_error_pct", error_pct(ratio, expected));
-    out.metric("sliding_force_ratio", sliding_ratio);
+    out.metric("end_contact_time_s", stop_time, "s");
+    out.metric("mean_slide_speed_m_s", slide / stop_time.max(1e-9), "m/s");
+    out.metric("steady_force_ratio", ratio, "1");
+    out.metric("expected_force_ratio", expected, "1");
+    out.metric("force_ratio_error_pct", error_pct(ratio, expected), "%");
+    out.metric("sliding_force_ratio", sliding_ratio, "1");
     out.flag("progress_monotonic", monotonic);
-    out.metric("max_setback_m", drawdown);
-    out.metric("max_setback_incl_stop_m", drawdown_all);
+    out.metric("max_setback_m", drawdown, "m");
+    out.metric("max_setback_incl_stop_m", drawdown_all, "m");
     out.metric(
         "final_yaw_error_rad",
         rec.samples
             .last()
             .map(|x| (m_inv * x.payload_world).rotation.scaled_axis().norm())
             .unwrap_or(f64::NAN),
+        "rad",
     );
-    out.metric("lumped_points", rig.lumped_points as f64);
+    out.metric("lumped_points", rig.lumped_points as f64, "count");
     out.check_flag("progress_monotonic", true);
     out.check_flag("reached_end", true);
     out.check("force_ratio_error_pct", "<", p.checks.ratio_tolerance_pct);
@@ -1305,26 +1306,32 @@ fn insertion_metrics(out: &mut Outcome, suffix: &str, r: &InsertionRun, p: &Inse
             .unwrap_or(f64::NAN)
     };
     out.flag(format!("inserted{suffix}"), inserted);
-    out.metric(format!("insertion_time_s{suffix}"), t_ins);
-    out.metric(format!("rear_lug_engaged_time_s{suffix}"), first_in(1));
-    out.metric(format!("front_lug_engaged_time_s{suffix}"), first_in(0));
+    out.metric(format!("insertion_time_s{suffix}"), t_ins, "s");
+    out.metric(format!("rear_lug_engaged_time_s{suffix}"), first_in(1), "s");
+    out.metric(
+        format!("front_lug_engaged_time_s{suffix}"),
+        first_in(0),
+        "s",
+    );
     for (i, t) in r.starts.iter().enumerate() {
         out.metric(
             format!("step_start_s.step{}{suffix}", i + 2),
             t - p.timing.settle_s,
+            "s",
         );
     }
     if let Some(x) = rec.samples.last() {
         let l = lug_states(r, x);
-        out.metric(format!("final_depth_m.front{suffix}"), l[0].depth);
-        out.metric(format!("final_depth_m.rear{suffix}"), l[1].depth);
-        out.metric(format!("final_across_m.front{suffix}"), l[0].across);
-        out.metric(format!("final_across_m.rear{suffix}"), l[1].across);
-        out.metric(format!("final_forward_m{suffix}"), forward(x));
+        out.metric(format!("final_depth_m.front{suffix}"), l[0].depth, "m");
+        out.metric(format!("final_depth_m.rear{suffix}"), l[1].depth, "m");
+        out.metric(format!("final_across_m.front{suffix}"), l[0].across, "m");
+        out.metric(format!("final_across_m.rear{suffix}"), l[1].across, "m");
+        out.metric(format!("final_forward_m{suffix}"), forward(x), "m");
     }
     out.metric(
         format!("max_contact_force_n{suffix}"),
         peak_contact_force(r),
+        "N",
     );
 }
 
@@ -1337,8 +1344,8 @@ pub fn run_insertion(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let r = insert_once(&p, &base, p.plant, p.controller, (0.0, share))?;
     let mut out = Outcome::new("adept-two-lug-insertion");
     insertion_metrics(&mut out, "", &r, &p);
-    out.metric("initial_yaw_rad", r.yaw0);
-    out.metric("lumped_points", r.lumped as f64);
+    out.metric("initial_yaw_rad", r.yaw0, "rad");
+    out.metric("lumped_points", r.lumped as f64, "count");
     out.check_flag("inserted", true);
     out.check("insertion_time_s", "<", p.checks.max_insertion_time_s);
     out.notes.extend(run_notes("insertion", &r.rec));
@@ -1410,31 +1417,42 @@ fn insertion_trials(
         let (inserted, t_ins) = insertion_outcome(&r, &q);
         let peak = peak_contact_force(&r);
         out.flag(format!("trials.{k}.inserted"), inserted);
-        out.metric(format!("trials.{k}.insertion_time_s"), t_ins);
-        out.metric(format!("trials.{k}.peak_contact_force_n"), peak);
+        out.metric(format!("trials.{k}.insertion_time_s"), t_ins, "s");
+        out.metric(format!("trials.{k}.peak_contact_force_n"), peak, "N");
         out.metric(
             format!("trials.{k}.rear_lug_offset_m"),
             start.rear_lug_offset_m,
+            "m",
         );
         out.metric(
             format!("trials.{k}.front_lug_offset_m"),
             start.front_lug_offset_m,
+            "m",
         );
-        out.metric(format!("trials.{k}.along_m"), start.along_m);
-        out.metric(format!("trials.{k}.height_m"), start.height_m);
+        out.metric(format!("trials.{k}.along_m"), start.along_m, "m");
+        out.metric(format!("trials.{k}.height_m"), start.height_m, "m");
         if inserted {
             times.push(t_ins);
         }
         peaks.push(peak);
     }
     let n = t.count as f64;
-    out.metric("trials.count", n);
-    out.metric("trials.success_rate", times.len() as f64 / n);
-    out.metric("trials.insertion_time_s_mean", crate::metrics::mean(&times));
-    out.metric("trials.insertion_time_s_max", crate::metrics::max(&times));
+    out.metric("trials.count", n, "count");
+    out.metric("trials.success_rate", times.len() as f64 / n, "1");
+    out.metric(
+        "trials.insertion_time_s_mean",
+        crate::metrics::mean(&times),
+        "s",
+    );
+    out.metric(
+        "trials.insertion_time_s_max",
+        crate::metrics::max(&times),
+        "s",
+    );
     out.metric(
         "trials.peak_contact_force_n_max",
         crate::metrics::max(&peaks),
+        "N",
     );
     out.notes.push(format!(
         "trials.*: {} randomised starts (rear lug offset ±{} mm, front ±{} mm, along ±{} mm, \

@@ -358,14 +358,26 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
                 .filter(|(t, _)| **t >= t_corner && **t <= t_corner + p.error.corner_window_s)
                 .map(|(_, e)| *e)
                 .collect();
-        out.metric(format!("max_tracking_error_m.{}", v.name()), max(&in_run));
-        out.metric(format!("mean_tracking_error_m.{}", v.name()), mean(&in_run));
-        out.metric(format!("first_corner_error_m.{}", v.name()), max(&corner));
+        out.metric(
+            format!("max_tracking_error_m.{}", v.name()),
+            max(&in_run),
+            "m",
+        );
+        out.metric(
+            format!("mean_tracking_error_m.{}", v.name()),
+            mean(&in_run),
+            "m",
+        );
+        out.metric(
+            format!("first_corner_error_m.{}", v.name()),
+            max(&corner),
+            "m",
+        );
         let q2min = tr.q2.iter().map(|x| x.abs()).fold(f64::INFINITY, f64::min);
-        out.metric(format!("min_abs_q2_rad.{}", v.name()), q2min);
+        out.metric(format!("min_abs_q2_rad.{}", v.name()), q2min, "rad");
         traces.push((v, tr, e));
     }
-    out.metric("square_side_m", p.square.side_m);
+    out.metric("square_side_m", p.square.side_m, "m");
     let get = |o: &Outcome, k: &str| {
         o.metrics
             .get(k)

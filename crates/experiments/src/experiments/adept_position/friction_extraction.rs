@@ -457,25 +457,29 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     );
     if let (Some(sp), Some(sn)) = (sp, sn) {
         let (m, x, n) = combined(&[sp, sn]);
-        out.metric("fit_error_pct_mean.j1", m);
-        out.metric("fit_error_pct_max.j1", x);
-        out.metric("points.j1", n as f64);
+        out.metric("fit_error_pct_mean.j1", m, "%");
+        out.metric("fit_error_pct_max.j1", x, "%");
+        out.metric("points.j1", n as f64, "count");
         for (name, s) in [("positive", sp), ("negative", sn)] {
-            out.metric(format!("fit_error_pct_mean.j1.{name}"), s.error_pct_mean);
-            out.metric(format!("fit_error_pct_max.j1.{name}"), s.error_pct_max);
+            out.metric(
+                format!("fit_error_pct_mean.j1.{name}"),
+                s.error_pct_mean,
+                "%",
+            );
+            out.metric(format!("fit_error_pct_max.j1.{name}"), s.error_pct_max, "%");
         }
     }
     for (name, b) in [("positive", law1.positive), ("negative", law1.negative)] {
-        out.metric(format!("j1.{name}.a1"), b.a1);
-        out.metric(format!("j1.{name}.a2"), b.a2);
-        out.metric(format!("j1.{name}.a3"), b.a3);
-        out.metric(format!("j1.{name}.a3_deg"), b.a3.to_degrees());
-        out.metric(format!("j1.{name}.a4"), b.a4);
-        out.metric(format!("j1.{name}.a5"), b.a5);
+        out.metric(format!("j1.{name}.a1"), b.a1, "N·m");
+        out.metric(format!("j1.{name}.a2"), b.a2, "N·m");
+        out.metric(format!("j1.{name}.a3"), b.a3, "rad");
+        out.metric(format!("j1.{name}.a3_deg"), b.a3.to_degrees(), "deg");
+        out.metric(format!("j1.{name}.a4"), b.a4, "N·m·s/rad");
+        out.metric(format!("j1.{name}.a5"), b.a5, "N·m·s/rad");
     }
     let t1 = point_errors(&FrictionLaw::AdeptJoint1(law1), &truth1, &j1_all, 1.0);
-    out.metric("truth_error_pct_mean.j1", t1.pct_mean);
-    out.metric("truth_error_pct_max.j1", t1.pct_max);
+    out.metric("truth_error_pct_mean.j1", t1.pct_mean, "%");
+    out.metric("truth_error_pct_max.j1", t1.pct_max, "%");
     // Per-angle Coulomb + viscous fits (Figures 86-87).
     let mut per_angle = Vec::new();
     for (q2, rec) in &j1_runs {
@@ -514,11 +518,11 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     fitted(&fit2, "joint 2")?;
     let law2 = fit2.law();
     if let Some(r) = fit2.report() {
-        out.metric("fit_error_pct_mean.j2", r.stats.error_pct_mean);
-        out.metric("fit_error_pct_max.j2", r.stats.error_pct_max);
-        out.metric("points.j2", r.stats.points as f64);
+        out.metric("fit_error_pct_mean.j2", r.stats.error_pct_mean, "%");
+        out.metric("fit_error_pct_max.j2", r.stats.error_pct_max, "%");
+        out.metric("points.j2", r.stats.points as f64, "count");
     }
-    out.metric("j2.a1", law2.a1);
+    out.metric("j2.a1", law2.a1, "N·m");
     let truth2 = match plant.friction.laws[1] {
         FrictionLaw::Coulomb(c) => FrictionLaw::Coulomb(CoulombFriction {
             a1: c.a1 * scale(1),
@@ -526,8 +530,8 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         other => other,
     };
     let t2 = point_errors(&FrictionLaw::Coulomb(law2), &truth2, &rec2.cropped, 1.0);
-    out.metric("truth_error_pct_mean.j2", t2.pct_mean);
-    out.metric("truth_error_pct_max.j2", t2.pct_max);
+    out.metric("truth_error_pct_mean.j2", t2.pct_mean, "%");
+    out.metric("truth_error_pct_max.j2", t2.pct_max, "%");
 
     // ---- joint 3 (4.3.4.3)
     let mut q0 = p.q_hold.clone();
@@ -558,22 +562,26 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let law3 = fit3.law();
     if let (Some(sp), Some(sn)) = (fit3.positive.report(), fit3.negative.report()) {
         let (m, x, n) = combined(&[&sp.stats, &sn.stats]);
-        out.metric("fit_error_pct_mean.j3", m);
-        out.metric("fit_error_pct_max.j3", x);
-        out.metric("points.j3", n as f64);
+        out.metric("fit_error_pct_mean.j3", m, "%");
+        out.metric("fit_error_pct_max.j3", x, "%");
+        out.metric("points.j3", n as f64, "count");
         for (name, s) in [("positive", &sp.stats), ("negative", &sn.stats)] {
-            out.metric(format!("fit_error_pct_mean.j3.{name}"), s.error_pct_mean);
-            out.metric(format!("fit_error_pct_max.j3.{name}"), s.error_pct_max);
+            out.metric(
+                format!("fit_error_pct_mean.j3.{name}"),
+                s.error_pct_mean,
+                "%",
+            );
+            out.metric(format!("fit_error_pct_max.j3.{name}"), s.error_pct_max, "%");
         }
     }
     for (name, b) in [("positive", law3.positive), ("negative", law3.negative)] {
-        out.metric(format!("j3.{name}.a1"), b.coulomb);
-        out.metric(format!("j3.{name}.a2"), b.viscous);
+        out.metric(format!("j3.{name}.a1"), b.coulomb, "N");
+        out.metric(format!("j3.{name}.a2"), b.viscous, "N·s/m");
     }
     let delta = rec3.gravity_error;
-    out.metric("gravity_error_j3_n", delta);
+    out.metric("gravity_error_j3_n", delta, "N");
     let asym = law3.negative.coulomb - law3.positive.coulomb;
-    out.metric("j3.coulomb_asymmetry_n", asym);
+    out.metric("j3.coulomb_asymmetry_n", asym, "N");
     // The friction the joint-3 observer should see: the plant's law with the gravity error
     // moved into it (F − δ moving +, F + δ moving −).
     let truth3 = match plant.friction.laws[2] {
@@ -597,8 +605,8 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         &rec3.cropped,
         1.0,
     );
-    out.metric("truth_error_pct_mean.j3", t3.pct_mean);
-    out.metric("truth_error_pct_max.j3", t3.pct_max);
+    out.metric("truth_error_pct_mean.j3", t3.pct_mean, "%");
+    out.metric("truth_error_pct_max.j3", t3.pct_max, "%");
 
     // ---- checks: at least as good as the thesis's fits (Table 8, 4.3.4.2), and the plant
     // friction recovered.
@@ -620,7 +628,7 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     } else {
         f64::NAN
     };
-    out.metric("j3.coulomb_asymmetry_error_pct", rel);
+    out.metric("j3.coulomb_asymmetry_error_pct", rel, "%");
     out.check(
         "j3.coulomb_asymmetry_error_pct",
         "<",

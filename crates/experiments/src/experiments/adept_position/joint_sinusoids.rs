@@ -350,9 +350,18 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
             done += 1.0;
             let (e, q) = window_errors(&r);
             let name = format!("j{}.{}", j + 1, v.name());
-            out.metric(format!("rms_error.{name}"), rms(&e));
-            out.metric(format!("max_error.{name}"), max(&e));
-            out.metric(format!("travel.{name}"), max(&q) - crate::metrics::min(&q));
+            let joint_unit = if setup.model.joints[j].is_angular() {
+                "rad"
+            } else {
+                "m"
+            };
+            out.metric(format!("rms_error.{name}"), rms(&e), joint_unit);
+            out.metric(format!("max_error.{name}"), max(&e), joint_unit);
+            out.metric(
+                format!("travel.{name}"),
+                max(&q) - crate::metrics::min(&q),
+                joint_unit,
+            );
             if let Some(ts) = r.step_t {
                 let tr = &r.trace;
                 let dir = p.step.size_m.signum();
@@ -375,14 +384,20 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
                 out.metric(
                     format!("step_steady_error_m.j3.{}", v.name()),
                     mean(&steady),
+                    "m",
                 );
-                out.metric(format!("step_overshoot_m.j3.{}", v.name()), over.max(0.0));
+                out.metric(
+                    format!("step_overshoot_m.j3.{}", v.name()),
+                    over.max(0.0),
+                    "m",
+                );
                 out.metric(
                     format!("step_moved_m.j3.{}", v.name()),
                     (q_last - q_at_step) * dir,
+                    "m",
                 );
             }
-            out.metric("gravity_error_j3_n", r.gravity_error);
+            out.metric("gravity_error_j3_n", r.gravity_error, "N");
             per.push(r);
         }
         results.push(per);

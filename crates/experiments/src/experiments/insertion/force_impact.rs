@@ -371,27 +371,29 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let target = p.target_force_n();
 
     let mut out = Outcome::new("force-impact");
-    out.metric("steady_contact_force_n", m.steady_force_n);
-    out.metric("expected_contact_force_n", target);
+    out.metric("steady_contact_force_n", m.steady_force_n, "N");
+    out.metric("expected_contact_force_n", target, "N");
     out.metric(
         "contact_force_error_pct",
         100.0 * (m.steady_force_n - target).abs() / target,
+        "%",
     );
-    out.metric("settling_time_s", m.settling_time_s);
-    out.metric("settled_at_s", m.settled_at_s);
+    out.metric("settling_time_s", m.settling_time_s, "s");
+    out.metric("settled_at_s", m.settled_at_s, "s");
     out.flag("lost_contact_after_settling", m.lost_contact_after_settling);
-    out.metric("peak_contact_force_n", m.peak_force_n);
-    out.metric("front_lug_contact_time_s", m.front_contact_s);
-    out.metric("rear_lug_contact_time_s", m.rear_contact_s);
+    out.metric("peak_contact_force_n", m.peak_force_n, "N");
+    out.metric("front_lug_contact_time_s", m.front_contact_s, "s");
+    out.metric("rear_lug_contact_time_s", m.rear_contact_s, "s");
     out.metric(
         "lug_contact_gap_s",
         (m.front_contact_s - m.rear_contact_s).abs(),
+        "s",
     );
-    out.metric("max_tilt_before_contact_deg", m.max_tilt_free_deg);
-    out.metric("final_pitch_deg", m.final_pitch_deg);
-    out.metric("final_roll_deg", m.final_roll_deg);
-    out.metric("max_penetration_m", m.max_penetration_m);
-    out.metric("contact_force_after_impact_n", m.after_impact_force_n);
+    out.metric("max_tilt_before_contact_deg", m.max_tilt_free_deg, "deg");
+    out.metric("final_pitch_deg", m.final_pitch_deg, "deg");
+    out.metric("final_roll_deg", m.final_roll_deg, "deg");
+    out.metric("max_penetration_m", m.max_penetration_m, "m");
+    out.metric("contact_force_after_impact_n", m.after_impact_force_n, "N");
     out.flag("watchdog_tripped", m.watchdog);
 
     let mut compare: Vec<(f64, RunRecord)> = Vec::new();
@@ -410,15 +412,21 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         };
         let mi = impact_metrics(&p, &rec);
         let sfx = suffix(fr);
-        out.metric(format!("steady_contact_force_n.{sfx}"), mi.steady_force_n);
-        out.metric(format!("peak_contact_force_n.{sfx}"), mi.peak_force_n);
+        out.metric(
+            format!("steady_contact_force_n.{sfx}"),
+            mi.steady_force_n,
+            "N",
+        );
+        out.metric(format!("peak_contact_force_n.{sfx}"), mi.peak_force_n, "N");
         out.metric(
             format!("lug_contact_gap_s.{sfx}"),
             (mi.front_contact_s - mi.rear_contact_s).abs(),
+            "s",
         );
         out.metric(
             format!("max_tilt_before_contact_deg.{sfx}"),
             mi.max_tilt_free_deg,
+            "deg",
         );
         out.flag(
             format!("lost_contact_after_settling.{sfx}"),
@@ -427,8 +435,9 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         out.metric(
             format!("contact_force_after_impact_n.{sfx}"),
             mi.after_impact_force_n,
+            "N",
         );
-        out.metric(format!("settling_time_s.{sfx}"), mi.settling_time_s);
+        out.metric(format!("settling_time_s.{sfx}"), mi.settling_time_s, "s");
         out.flag(format!("watchdog_tripped.{sfx}"), mi.watchdog);
         if let Some(e) = &rec.watchdog_event {
             out.notes.push(format!("{sfx}: jam watchdog event {e}"));

@@ -612,28 +612,29 @@ fn outcome(name: &str, p: &SlotParams, r: &RunRecord) -> Outcome {
     let mut out = Outcome::new(name);
     out.flag("inserted", m.inserted);
     out.flag("inserted_at_end", m.inserted_at_end);
-    out.metric("insertion_time_s", m.insertion_time_s);
-    out.metric("front_lug_entry_time_s", m.front_entry_s);
-    out.metric("rear_lug_entry_time_s", m.rear_entry_s);
-    out.metric("front_lug_depth_m", m.front_depth_m);
-    out.metric("rear_lug_depth_m", m.rear_depth_m);
-    out.metric("front_lug_wall_margin_m", m.front_margin_m);
-    out.metric("rear_lug_wall_margin_m", m.rear_margin_m);
-    out.metric("max_contact_force_n", m.max_contact_force_n);
+    out.metric("insertion_time_s", m.insertion_time_s, "s");
+    out.metric("front_lug_entry_time_s", m.front_entry_s, "s");
+    out.metric("rear_lug_entry_time_s", m.rear_entry_s, "s");
+    out.metric("front_lug_depth_m", m.front_depth_m, "m");
+    out.metric("rear_lug_depth_m", m.rear_depth_m, "m");
+    out.metric("front_lug_wall_margin_m", m.front_margin_m, "m");
+    out.metric("rear_lug_wall_margin_m", m.rear_margin_m, "m");
+    out.metric("max_contact_force_n", m.max_contact_force_n, "N");
     out.metric(
         "max_contact_force_filtered_n",
         m.max_contact_force_filtered_n,
+        "N",
     );
-    out.metric("max_contact_torque_nm", m.max_contact_torque_nm);
-    out.metric("first_contact_time_s", m.first_contact_s);
-    out.metric("final_pitch_deg", m.final_attitude_deg[0]);
-    out.metric("final_yaw_deg", m.final_attitude_deg[1]);
-    out.metric("final_roll_deg", m.final_attitude_deg[2]);
+    out.metric("max_contact_torque_nm", m.max_contact_torque_nm, "N·m");
+    out.metric("first_contact_time_s", m.first_contact_s, "s");
+    out.metric("final_pitch_deg", m.final_attitude_deg[0], "deg");
+    out.metric("final_yaw_deg", m.final_attitude_deg[1], "deg");
+    out.metric("final_roll_deg", m.final_attitude_deg[2], "deg");
     out.flag("watchdog_tripped", r.watchdog_event.is_some());
     out.flag("jammed", m.jammed);
     if p.user.slide {
-        out.metric("slide_distance_m", m.slide_distance_m);
-        out.metric("min_slide_window_travel_m", m.min_window_travel_m);
+        out.metric("slide_distance_m", m.slide_distance_m, "m");
+        out.metric("min_slide_window_travel_m", m.min_window_travel_m, "m");
         // Figure 36: the wall's reaction across the slot rises to near k_U × 100 N = 500 N
         // before the slide and averages ~250 N during it.
         let t0 = p.user.slide_start_s;
@@ -646,16 +647,17 @@ fn outcome(name: &str, p: &SlotParams, r: &RunRecord) -> Outcome {
                     .collect::<Vec<_>>(),
             )
         };
-        out.metric("wall_force_before_slide_n", across(t0 - 1.0, t0));
+        out.metric("wall_force_before_slide_n", across(t0 - 1.0, t0), "N");
         out.metric(
             "wall_force_during_slide_n",
             across(t0 + p.user.ramp_s + 0.5, p.timing.duration_s + 1.0),
+            "N",
         );
     }
     if p.metrics.check_goal_time {
-        out.metric("goal_time_s", p.metrics.goal_time_s);
+        out.metric("goal_time_s", p.metrics.goal_time_s, "s");
     }
-    out.metric("max_contact_points", r.max_contacts as f64);
+    out.metric("max_contact_points", r.max_contacts as f64, "count");
     out.check_flag("inserted", true);
     if p.metrics.check_goal_time {
         out.check("insertion_time_s", "<=", p.metrics.goal_time_s);
@@ -797,20 +799,30 @@ fn record_trials(out: &mut Outcome, p: &SlotParams, results: &[TrialResult]) {
         let within = m.inserted && m.insertion_time_s <= goal;
         out.flag(format!("trials.{k}.inserted"), m.inserted);
         out.flag(format!("trials.{k}.within_goal"), within);
-        out.metric(format!("trials.{k}.insertion_time_s"), m.insertion_time_s);
+        out.metric(
+            format!("trials.{k}.insertion_time_s"),
+            m.insertion_time_s,
+            "s",
+        );
         out.metric(
             format!("trials.{k}.peak_contact_force_n"),
             m.max_contact_force_n,
+            "N",
         );
         out.metric(
             format!("trials.{k}.sustained_contact_force_n"),
             m.max_contact_force_filtered_n,
+            "N",
         );
         for (i, axis) in ["x", "y", "z"].iter().enumerate() {
-            out.metric(format!("trials.{k}.offset_{axis}_m"), t.offset_m[i]);
+            out.metric(format!("trials.{k}.offset_{axis}_m"), t.offset_m[i], "m");
         }
         for (i, axis) in ["pitch", "yaw", "roll"].iter().enumerate() {
-            out.metric(format!("trials.{k}.{axis}_deg"), t.misalignment_deg[i]);
+            out.metric(
+                format!("trials.{k}.{axis}_deg"),
+                t.misalignment_deg[i],
+                "deg",
+            );
         }
         let o = t.offset_m;
         let a = t.misalignment_deg;
@@ -834,39 +846,50 @@ fn record_trials(out: &mut Outcome, p: &SlotParams, results: &[TrialResult]) {
         ));
     }
     let count = |o: TrialOutcome| results.iter().filter(|t| t.outcome == o).count() as f64;
-    out.metric("trials.count", n as f64);
-    out.metric("trials.success_rate", ok.len() as f64 / n as f64);
+    out.metric("trials.count", n as f64, "count");
+    out.metric("trials.success_rate", ok.len() as f64 / n as f64, "1");
     out.metric(
         "trials.within_goal_rate",
         times.iter().filter(|t| **t <= goal).count() as f64 / n as f64,
+        "1",
     );
-    out.metric("trials.insertion_time_s_mean", metrics::mean(&times));
-    out.metric("trials.insertion_time_s_max", metrics::max(&times));
-    out.metric("trials.peak_contact_force_n_max", metrics::max(&peak));
-    out.metric("trials.peak_contact_force_n_mean", metrics::mean(&peak));
+    out.metric("trials.insertion_time_s_mean", metrics::mean(&times), "s");
+    out.metric("trials.insertion_time_s_max", metrics::max(&times), "s");
+    out.metric("trials.peak_contact_force_n_max", metrics::max(&peak), "N");
+    out.metric(
+        "trials.peak_contact_force_n_mean",
+        metrics::mean(&peak),
+        "N",
+    );
     out.metric(
         "trials.sustained_contact_force_n_max",
         metrics::max(&sustained),
+        "N",
     );
     out.metric(
         "trials.sustained_contact_force_n_mean",
         metrics::mean(&sustained),
+        "N",
     );
     out.metric(
         "trials.failed.entered_not_seated",
         count(TrialOutcome::EnteredNotSeated),
+        "count",
     );
     out.metric(
         "trials.failed.one_lug_entered",
         count(TrialOutcome::OneLugEntered),
+        "count",
     );
     out.metric(
         "trials.failed.crossed_the_slot",
         count(TrialOutcome::CrossedTheSlot),
+        "count",
     );
     out.metric(
         "trials.failed.did_not_reach_the_slot",
         count(TrialOutcome::DidNotReachTheSlot),
+        "count",
     );
     let v = &p.variants;
     out.notes.push(format!(
@@ -892,7 +915,7 @@ fn run_all(name: &str, p: &SlotParams) -> Result<(Outcome, RunRecord, Vec<TrialR
     let span = 1.0 / runs as f64;
     let r = p.run_pose(&p.pose, (0.0, span))?;
     let mut out = outcome(name, p, &r);
-    out.metric("max_abs_roll_deg", max_abs_roll(&r));
+    out.metric("max_abs_roll_deg", max_abs_roll(&r), "deg");
     let mut k = 1.0;
     if v.mirrored_side {
         let pose = p.mirrored_pose();
@@ -900,8 +923,8 @@ fn run_all(name: &str, p: &SlotParams) -> Result<(Outcome, RunRecord, Vec<TrialR
         k += 1.0;
         let m = slot_metrics(p, &rm);
         out.flag("inserted.mirrored", m.inserted);
-        out.metric("insertion_time_s.mirrored", m.insertion_time_s);
-        out.metric("max_abs_roll_deg.mirrored", max_abs_roll(&rm));
+        out.metric("insertion_time_s.mirrored", m.insertion_time_s, "s");
+        out.metric("max_abs_roll_deg.mirrored", max_abs_roll(&rm), "deg");
         out.flag("jammed.mirrored", m.jammed);
     }
     let mut results = Vec::with_capacity(v.trials);

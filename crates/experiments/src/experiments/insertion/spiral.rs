@@ -428,20 +428,34 @@ pub fn spiral_metrics(p: &SpiralExperimentParams, r: &RunRecord) -> SpiralMetric
 }
 
 fn record(out: &mut Outcome, sfx: &str, m: &SpiralMetrics, r: &RunRecord) {
-    out.metric(format!("covered_area_m2.{sfx}"), m.covered_area_m2);
-    out.metric(format!("desired_covered_area_m2.{sfx}"), m.desired_area_m2);
+    out.metric(format!("covered_area_m2.{sfx}"), m.covered_area_m2, "m²");
+    out.metric(
+        format!("desired_covered_area_m2.{sfx}"),
+        m.desired_area_m2,
+        "m²",
+    );
     out.metric(
         format!("direction_error_deg_mean.{sfx}"),
         m.direction_error_deg_mean,
+        "deg",
     );
-    out.metric(format!("max_radius_m.{sfx}"), m.max_radius_m);
+    out.metric(format!("max_radius_m.{sfx}"), m.max_radius_m, "m");
     out.metric(
         format!("max_tracking_error_m.{sfx}"),
         m.max_tracking_error_m,
+        "m",
     );
-    out.metric(format!("max_lag_error_m.{sfx}"), m.max_lag_error_m);
-    out.metric(format!("lug_covered_area_m2.{sfx}"), m.lug_covered_area_m2);
-    out.metric(format!("min_normal_force_n.{sfx}"), m.min_normal_force_n);
+    out.metric(format!("max_lag_error_m.{sfx}"), m.max_lag_error_m, "m");
+    out.metric(
+        format!("lug_covered_area_m2.{sfx}"),
+        m.lug_covered_area_m2,
+        "m²",
+    );
+    out.metric(
+        format!("min_normal_force_n.{sfx}"),
+        m.min_normal_force_n,
+        "N",
+    );
     out.flag(
         format!("watchdog_tripped.{sfx}"),
         r.watchdog_event.is_some(),
@@ -576,10 +590,14 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let mf = spiral_metrics(&p, &fric);
     let goal = std::f64::consts::PI * p.metrics.goal_radius_m.powi(2);
     let mut out = Outcome::new("endpoint-spiral");
-    out.metric("covered_area_m2", mf.covered_area_m2);
-    out.metric("direction_error_deg_mean", mf.direction_error_deg_mean);
-    out.metric("goal_area_m2", goal);
-    out.metric("ideal_covered_area_m2", p.ideal_covered_area_m2());
+    out.metric("covered_area_m2", mf.covered_area_m2, "m²");
+    out.metric(
+        "direction_error_deg_mean",
+        mf.direction_error_deg_mean,
+        "deg",
+    );
+    out.metric("goal_area_m2", goal, "m²");
+    out.metric("ideal_covered_area_m2", p.ideal_covered_area_m2(), "m²");
     record(&mut out, &sfx, &mf, &fric);
     let mut plots_out = vec![plots::chart_plot(
         "spiral_friction.svg",
