@@ -5,6 +5,7 @@
 //! (every experiment side by side with the thesis). Logs go to stderr; `--json` prints exactly
 //! one JSON object on stdout.
 
+mod bench_cmd;
 mod model_cmd;
 mod report;
 mod run_cmd;
@@ -40,6 +41,9 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Run every experiment and write an HTML report beside the thesis's values.
     Report(report::ReportArgs),
+    /// Time the model algorithms, the plant, the controller and one simulated second on this
+    /// machine (`--json` for one object).
+    Bench(bench_cmd::BenchArgs),
     /// Tuning analyses of thesis Appendix A/B: joint gains, stable admittance, environment
     /// identification from a force step log.
     Tune(tune_cmd::TuneArgs),
@@ -65,6 +69,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run_cmd::run(&args),
         Command::Report(args) => report::run(&args),
         Command::Tune(args) => tune_cmd::run(&args),
+        Command::Bench(args) => bench_cmd::run(&args),
     };
     match result {
         Ok(code) => code,

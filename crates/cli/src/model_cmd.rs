@@ -33,6 +33,16 @@ pub struct ModelArgs {
     /// Print the URDF of the model (payload as a fixed link) instead.
     #[arg(long)]
     pub urdf: bool,
+    /// Print an MJCF (MuJoCo) model instead: the arm, its payload, a scene, the bench PD as
+    /// position actuators (heavy-lift models; see `heavylift_sim::mjcf`).
+    #[arg(long, conflicts_with_all = ["urdf", "json"])]
+    pub mjcf: bool,
+    /// With --mjcf: `arm`, `flat-wing` or `slotted-wing`.
+    #[arg(long, default_value = "arm", requires = "mjcf")]
+    pub scene: String,
+    /// With --mjcf: `rigid` or `compliant` (Table 15) gripper.
+    #[arg(long, default_value = "rigid", requires = "mjcf")]
+    pub gripper: String,
 }
 
 fn parse_list(what: &str, s: &str, n: usize) -> Result<Vec<f64>, String> {
@@ -117,6 +127,22 @@ pub fn run(args: &ModelArgs) -> Result<ExitCode, String> {
     let model = load(&args.robot).map_err(|e| e.to_string())?;
     if args.urdf {
         print!("{}", heavylift_model::urdf::to_urdf(&model));
+        return Ok(ExitCode::SUCCESS);
+    }
+    if args.mjcf {
+        use heavylift_sim::mjcf::{to_mjcf, MjcfScene};
+        let scene = MjcfScene::from_name(&args.scene).ok_or_else(|| {
+            format!(
+                "--scene: `{}` is not arm, flat-wing or slotted-wing",
+                args.scene
+            )
+        })?;
+        let gripper: heavylift_sim::Gripper = args
+            .gripper
+            .parse()
+            .map_err(|e| format!("--gripper: {e}"))?;
+        let params = heavylift_sim::PlantParams::for_model(&model);
+        print!("{}", to_mjcf(&model, &params, scene, &gripper)?);
         return Ok(ExitCode::SUCCESS);
     }
     let n = model.dof();

@@ -58,14 +58,20 @@ pub(crate) fn crba_after_fk(model: &Model, data: &mut Data) {
         data.comp_h[i] = h_acc;
         data.comp_i[i] = i_acc;
     }
+    // Each joint's motion subspace once (the columns below reuse them).
     for i in 0..n {
         let (w, v) = motion_subspace(model, data, i);
+        data.subspace_w[i] = w;
+        data.subspace_v[i] = v;
+    }
+    for i in 0..n {
+        let (w, v) = (data.subspace_w[i], data.subspace_v[i]);
         let (m, h, io) = (data.comp_mass[i], data.comp_h[i], data.comp_i[i]);
         // Spatial momentum of the subtree moving with (w, v): linear p, angular L about O.
         let p = v * m + w.cross(&h);
         let l = io * w + h.cross(&v);
         for j in 0..=i {
-            let (wj, vj) = motion_subspace(model, data, j);
+            let (wj, vj) = (&data.subspace_w[j], &data.subspace_v[j]);
             let mij = wj.dot(&l) + vj.dot(&p);
             data.mass_matrix[(j, i)] = mij;
             data.mass_matrix[(i, j)] = mij;

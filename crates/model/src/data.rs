@@ -56,6 +56,10 @@ pub struct Data {
     pub(crate) comp_h: Vec<Vector3<f64>>,
     /// Composite inertia per body: rotational inertia about the base origin.
     pub(crate) comp_i: Vec<nalgebra::Matrix3<f64>>,
+    /// Motion subspace of each joint, angular part, base frame (CRBA).
+    pub(crate) subspace_w: Vec<Vector3<f64>>,
+    /// Motion subspace of each joint, linear part at the base origin, base frame (CRBA).
+    pub(crate) subspace_v: Vec<Vector3<f64>>,
     /// Cholesky factor scratch, n × n.
     pub(crate) chol: DMatrix<f64>,
     /// Task Jacobian scratch (scaled), n × n.
@@ -87,6 +91,8 @@ impl Data {
             comp_mass: vec![0.0; n],
             comp_h: vec![Vector3::zeros(); n],
             comp_i: vec![nalgebra::Matrix3::zeros(); n],
+            subspace_w: vec![Vector3::zeros(); n],
+            subspace_v: vec![Vector3::zeros(); n],
             chol: DMatrix::zeros(n, n),
             task: DMatrix::zeros(n, n),
         }

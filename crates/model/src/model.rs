@@ -176,6 +176,9 @@ pub struct Model {
     pub(crate) bodies: Vec<Inertia>,
     /// Indices of the task rows (derived from `task_axes`).
     pub(crate) task_rows: Vec<usize>,
+    /// `(sin α, cos α)` of each joint's constant DH twist (derived at build), so forward
+    /// kinematics evaluates one `sin_cos` per joint instead of two.
+    pub(crate) alpha_sin_cos: Vec<(f64, f64)>,
 }
 
 impl Model {
@@ -212,6 +215,7 @@ impl Model {
             *last = last.combined_with(&self.payload, &Pose::identity());
         }
         self.task_rows = (0..6).filter(|&i| self.task_axes[i]).collect();
+        self.alpha_sin_cos = self.joints.iter().map(|j| j.dh.alpha.sin_cos()).collect();
     }
 
     /// `true` when every joint position is inside its limits (inclusive).

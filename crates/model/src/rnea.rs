@@ -205,24 +205,79 @@ pub(crate) fn rnea_after_fk_moving_base(
 /// Gravity torques `g(q)` for the apparent gravity `gravity_base` (base frame), written to
 /// `data.gravity_torque`: the joint torques that hold the arm still (2.2.2, App. D).
 /// Allocation-free.
+///
+/// A gravity-only recursion: with `q̇ = q̈ = 0` on a fixed base every body's acceleration is
+/// `−g` and no inertia tensor enters, so only the backward pass of [`rnea`] remains (forces
+/// `m·(−g)` summed tip to base, their moments about each joint axis origin). The sums are the
+/// ones [`rnea`] forms at zero velocity and acceleration, in the same order, so the torques
+/// equal `rnea(q, 0, 0, g)` (tested); `data.tau` is left untouched.
 pub fn gravity_torques(
     model: &Model,
     data: &mut Data,
     q: &[f64],
     gravity_base: &Vector3<f64>,
 ) -> Result<(), DimensionError> {
-    let n = model.dof();
     forward_kinematics(model, data, q)?;
-    // Reuse RNEA with zero velocity and acceleration.
-    let zeros = [0.0; 16];
-    if n > zeros.len() {
-        return Err(DimensionError {
-            what: "dof (max 16)",
-            got: n,
-            expected: zeros.len(),
-        });
-    }
-    rnea_after_fk(model, data, &zeros[..n], &zeros[..n], gravity_base);
-    data.gravity_torque.copy_from(&data.tau);
+    gravity_after_fk(model, data, gravity_base);
     Ok(())
+}
+
+/// The backward pass of RNEA at rest, kinematics already in `data.frames`.
+pub(crate) fn gravity_after_fk(model: &Model, data: &mut Data, gravity_base: &Vector3<f64>) {
+    let n = model.dof();
+    let a = -gravity_base;
+    let mut f_next = Vector3::zeros();
+    let mut n_next = Vector3::zeros();
+    for i in (0..n).rev() {
+        let body = &model.bodies[i];
+        let frame = &data.frames[i + 1];
+        let origin = frame.translation.vector;
+        let r = frame.rotation.matrix() * body.com;
+        let force = a * body.mass;
+        let axis_origin = data.frames[i].translation.vector;
+        let c = origin + r - axis_origin;
+        let d = origin - axis_origin;
+        let f = force + f_next;
+        let m = n_next + c.cross(&force) + d.cross(&f_next);
+        let z: Vector3<f64> = data.frames[i].rotation.matrix().column(2).into_owned();
+        data.gravity_torque[i] = match model.joints[i].kind {
+            JointKind::Revolute => m.dot(&z),
+            JointKind::Prismatic => f.dot(&z),
+            JointKind::Screw { pitch } => m.dot(&z) + pitch * f.dot(&z),
+        };
+        f_next = f;
+        n_next = m;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::builtin;
+
+    /// The gravity-only recursion equals full RNEA at zero velocity and acceleration, exactly,
+    /// on every built-in robot (screw and prismatic joints included) and a tilted gravity.
+    #[test]
+    fn gravity_torques_equal_rnea_at_rest() {
+        for (name, _) in crate::BUILTIN_ROBOTS {
+            let model = builtin(name).unwrap();
+            let n = model.dof();
+            let mut data = Data::new(&model);
+            let zeros = vec![0.0; n];
+            for k in 0..50 {
+                let s = k as f64 / 49.0;
+                let q: Vec<f64> = model
+                    .joints
+                    .iter()
+                    .enumerate()
+                    .map(|(i, j)| j.lower + (j.upper - j.lower) * ((s + 0.37 * i as f64) % 1.0))
+                    .collect();
+                let g = Vector3::new(0.4 * s - 0.2, 0.3 - s * 0.1, -9.81);
+                rnea(&model, &mut data, &q, &zeros, &zeros, &g).unwrap();
+                let tau = data.tau.clone();
+                gravity_torques(&model, &mut data, &q, &g).unwrap();
+                assert_eq!(data.gravity_torque, tau, "{name} at {q:?}");
+            }
+        }
+    }
 }

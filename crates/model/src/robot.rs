@@ -435,6 +435,7 @@ pub fn from_file(raw: &RobotFile, file: &str) -> Result<Model, RobotError> {
         gravity: Vector3::from(raw.gravity),
         bodies: Vec::new(),
         task_rows: Vec::new(),
+        alpha_sin_cos: Vec::new(),
     };
     model.rebuild();
     Ok(model)

@@ -22,15 +22,20 @@
 //!   sticking), the contact wrench on the payload, persistent anchors, allocation-free step.
 //! - [`scenes`]: the thesis geometries (flat wing, slotted wing + 2-lug light payload, Adept peg
 //!   and chamfered hole, two-lug mock-up and rail, concave corner, tipping workpiece).
+//! - [`bench_scenes`]: what one simulated second of the plant contains (the scenes of
+//!   `heavylift bench`, the divan benches and the MJCF export).
+//! - [`mjcf`]: MJCF export of the arm, payload and a scene, so MuJoCo runs what the plant runs.
 //! - [`sensors`]: seeded noise / bias / quantisation models.
 //! - [`wrench`]: force/torque pairs with explicit reference point and frame changes.
 //!
 //! Units are SI throughout; every vector names its frame.
 
+pub mod bench_scenes;
 pub mod contact;
 pub mod environment;
 pub mod error;
 pub mod gripper;
+pub mod mjcf;
 pub mod payload;
 pub mod scenes;
 pub mod sensors;

@@ -781,6 +781,13 @@ impl Plant {
         motor
     }
 
+    /// The transmission rows `G` at the current `q` (row `k`: how actuator `k`'s motor-shaft
+    /// speed depends on `q̇`, so that `v_motor = G·q̇` and `τ_joint = Gᵀ·τ_motor`). Not real-time.
+    pub fn transmission_rows(&mut self) -> &DMatrix<f64> {
+        self.fill_transmission();
+        &self.g_rows
+    }
+
     /// Set the applied actuator torques directly (skipping the lag), e.g. to start a run
     /// in equilibrium with [`Plant::hold_torques`]. The load cells of the linear actuators
     /// (0-2) read the transmitted force at once (`s·τ_m` before the first step, when the
@@ -1230,21 +1237,24 @@ impl Plant {
             self.breakaway[k] = stat_pos + big;
             self.breakaway_neg[k] = stat_neg + big;
         }
-        // X = L⁻¹ Gᵀ (one forward substitution per actuator) and W = G M⁻¹ Gᵀ = XᵀX.
+        // X = L⁻¹ Gᵀ (one forward substitution per actuator) and W = G M⁻¹ Gᵀ = XᵀX. (Column
+        // slices instead of (row, column) indexing: the same sums in the same order, without a
+        // bounds check per element.)
         for k in 0..n {
             for c in 0..n {
                 self.col[c] = self.g_rows[(k, c)];
             }
             forward_substitute(&self.chol, &mut self.col);
-            for c in 0..n {
-                self.lg_cols[(c, k)] = self.col[c];
-            }
+            self.lg_cols.column_mut(k).copy_from(&self.col);
         }
+        let x = self.lg_cols.as_slice();
         for r in 0..n {
+            let xr = &x[r * n..(r + 1) * n];
             for k in 0..=r {
+                let xk = &x[k * n..(k + 1) * n];
                 let mut s = 0.0;
-                for c in 0..n {
-                    s += self.lg_cols[(c, r)] * self.lg_cols[(c, k)];
+                for (a, b) in xr.iter().zip(xk) {
+                    s += a * b;
                 }
                 self.delassus[(r, k)] = s;
                 self.delassus[(k, r)] = s;
@@ -1261,9 +1271,11 @@ impl Plant {
                     self.friction_force[k] = 0.0;
                     continue;
                 }
+                // Row k of the symmetric W is its column k (contiguous).
                 let mut others = -wkk * self.friction_force[k];
-                for j in 0..n {
-                    others += self.delassus[(k, j)] * self.friction_force[j];
+                let w_col = &self.delassus.as_slice()[k * n..(k + 1) * n];
+                for (w, f) in w_col.iter().zip(self.friction_force.as_slice()) {
+                    others += w * f;
                 }
                 let v_star = self.elem_vel[k] + dt * (self.elem_acc_free[k] + others);
                 let f_stick = -v_star / (dt * wkk);
