@@ -111,7 +111,17 @@ int main(int argc, char** argv) {
   std::printf(", \"gravity_torques\": %.2f",
               median_ns([&] { pin::computeGeneralizedGravity(model, data, q); }, samples, batch));
   std::printf(", \"crba\": %.2f", median_ns([&] { pin::crba(model, data, q); }, samples, batch));
-  std::printf(", \"forward_dynamics\": %.2f}\n",
+  std::printf(", \"forward_dynamics\": %.2f",
               median_ns([&] { pin::aba(model, data, q, v, tau); }, samples, batch));
+  // The chain's check: its gravity torques and mass matrix diagonal at the bench configuration.
+  pin::computeGeneralizedGravity(model, data, q);
+  std::printf(", \"check_q\": [");
+  for (int i = 0; i < model.nq; ++i) std::printf("%s%.17g", i ? ", " : "", q[i]);
+  std::printf("], \"check_gravity\": [");
+  for (int i = 0; i < model.nv; ++i) std::printf("%s%.17g", i ? ", " : "", data.g[i]);
+  pin::crba(model, data, q);
+  std::printf("], \"check_mass_diagonal\": [");
+  for (int i = 0; i < model.nv; ++i) std::printf("%s%.17g", i ? ", " : "", data.M(i, i));
+  std::printf("]}\n");
   return 0;
 }

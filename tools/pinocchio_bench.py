@@ -30,16 +30,20 @@ ROBOTS = ["heavy-lift-light", "adept-one"]
 ALGORITHMS = ["forward_kinematics", "jacobians", "rnea", "gravity_torques", "crba", "forward_dynamics"]
 
 
-def build(workdir):
+def build():
+    """Compile tools/pinocchio_bench.cpp to target/pinocchio_bench (kept while up to date)."""
     prefix = os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix")
-    out = os.path.join(workdir, "pinocchio_bench")
+    out = os.path.join("target", "pinocchio_bench")
+    src = "tools/pinocchio_bench.cpp"
+    if os.path.exists(out) and os.path.getmtime(out) > os.path.getmtime(src):
+        return out
     # The compile definitions Pinocchio's CMake config exports (its joint variant has > 20 types).
     defs = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
             "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
-    cmd = ["g++", "-O3", "-DNDEBUG", "-std=c++17", *defs, "tools/pinocchio_bench.cpp", "-o", out,
+    cmd = ["g++", "-O3", "-DNDEBUG", "-std=c++17", *defs, src, "-o", out,
            f"-I{prefix}/include", "-I/usr/include/eigen3", f"-L{prefix}/lib",
            f"-Wl,-rpath,{prefix}/lib", "-lpinocchio_default"]
-    print("compiling tools/pinocchio_bench.cpp (about a minute) ...", file=sys.stderr)
+    print(f"compiling {src} (a minute or more) ...", file=sys.stderr)
     subprocess.run(cmd, check=True)
     return out
 
@@ -67,13 +71,27 @@ def chain_file(urdf, path):
         out.write("\n".join(lines) + "\n")
 
 
+def check(robot, res):
+    """The C++ chain against heavylift at the bench configuration (gravity, mass diagonal)."""
+    q = ",".join(f"{v:.17g}" for v in res["check_q"])
+    ref = json.loads(subprocess.run([EXE, "model", robot, "--json", "--q", q], check=True,
+                                    capture_output=True, text=True).stdout)
+    dg = max(abs(a - b) for a, b in zip(res["check_gravity"], ref["gravity_torque"]))
+    dm = max(abs(a - b) for a, b in zip(res["check_mass_diagonal"], ref["effective_inertia"]))
+    scale = max(1.0, max(abs(x) for x in ref["gravity_torque"]))
+    ok = dg <= 1e-9 * scale and dm <= 1e-9 * max(1.0, max(ref["effective_inertia"]))
+    print(f"{robot}: Pinocchio chain vs heavylift: gravity {dg:.1e}, mass diagonal {dm:.1e}"
+          f"{'' if ok else '  MISMATCH'}", file=sys.stderr)
+    return ok
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        exe = build(tmp)
+        exe = build()
         urdfs = {}
         for robot in ROBOTS:
             path = os.path.join(tmp, f"{robot}.chain")
@@ -84,12 +102,15 @@ def main():
         pin_t = {(r, a): [] for r in ROBOTS for a in ALGORITHMS}
         hl_t = {(r, a): [] for r in ROBOTS for a in ALGORITHMS}
         load = None
+        checked = {}
         for _ in range(args.rounds):
             for robot in ROBOTS:
                 res = json.loads(subprocess.run([exe, urdfs[robot], samples, batch], check=True,
                                                 capture_output=True, text=True).stdout)
                 for a in ALGORITHMS:
                     pin_t[(robot, a)].append(res[a])
+                if robot not in checked and robot != "adept-one":  # its screw is revolute here
+                    checked[robot] = check(robot, res)
             hl = json.loads(subprocess.run([EXE, "bench", "--json", "--only", "model"]
                                            + (["--quick"] if args.quick else []), check=True,
                                            capture_output=True, text=True).stdout)
@@ -104,7 +125,7 @@ def main():
             h, p = hl_t[(robot, a)], pin_t[(robot, a)]
             ratio = statistics.median([x / y for x, y in zip(h, p)])
             print(f"{robot + '.' + a:<36} {statistics.median(h):10.1f} {statistics.median(p):10.1f} {ratio:7.2f}")
-    return 0
+    return 0 if all(checked.values()) else 1
 
 
 if __name__ == "__main__":

@@ -13,9 +13,16 @@
 //!   [`heavylift_sim::bench_scenes`]: the plant alone with a trivial PD + gravity at 1 kHz),
 //!   median wall time over repeats and the real-time factor.
 //!
+//! - **simulated_second_large_step**: the same at a 2 ms physics step (the PD then runs every
+//!   step, 500 Hz), with the largest joint deviation from the default step's second, or the
+//!   error when a scene does not hold at that step (the rigid gripper's explicit penalty
+//!   contact).
+//!
 //! `--json` prints one object: `{"model": {NAME: {"median_ns"}}, "plant_step": {SCENE:
-//! {"median_ns"}}, "controller": {MODE: {"median_ns", "p99_ns", "p999_ns", "max_ns"}},
-//! "simulated_second": {SCENE: {"median_ms", "real_time_factor"}}, "machine": {...}}`.
+//! {"median_ns"}}, "controller": {MODE: {"median_ns", "p99_ns", "p999_ns", "max_ns",
+//! "faulted_updates"}}, "simulated_second": {SCENE: {"median_ms", "real_time_factor"}},
+//! "simulated_second_large_step": {SCENE: {"median_ms", "real_time_factor", "physics_dt_s",
+//! "max_joint_deviation_rad"} or {"physics_dt_s", "error"}}, "machine": {...}}`.
 //! `--quick` runs fewer repeats (seconds instead of tens of seconds; noisier).
 //!
 //! The timer is `std::time::Instant` (a monotonic clock; ~20-30 ns per read on Linux, which the
@@ -44,7 +51,8 @@ pub struct BenchArgs {
     /// Fewer repeats: a rough figure in a few seconds.
     #[arg(long)]
     pub quick: bool,
-    /// Only these sections (comma separated: model, plant_step, controller, simulated_second).
+    /// Only these sections (comma separated: model, plant_step, simulated_second, large_step,
+    /// controller).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
 }
@@ -197,6 +205,40 @@ fn bench_scene(scene: Scene, budget: Budget) -> Result<(f64, f64), String> {
     Ok((median(&mut per_step), second_ms))
 }
 
+/// The physics step of the large-step variant, s.
+const LARGE_STEP_S: f64 = 2e-3;
+
+/// One simulated second of `scene` at [`LARGE_STEP_S`] (the PD then updates every step, at
+/// 500 Hz): the median wall time, ms, and the largest joint deviation from the default step's
+/// run after the second, rad. `Err` when the scene does not hold at that step.
+fn bench_large_step(scene: Scene, budget: Budget) -> Result<(f64, f64), String> {
+    let model = builtin("heavy-lift-light").map_err(|e| e.to_string())?;
+    let params = heavylift_sim::PlantParams {
+        physics_dt_s: LARGE_STEP_S,
+        ..heavylift_sim::PlantParams::for_model(&model)
+    };
+    let warm = SimulatedSecond::with_params(scene, params)?;
+    let mut reference = SimulatedSecond::new(scene)?;
+    reference.run().map_err(|e| e.to_string())?;
+    let mut seconds = Vec::with_capacity(budget.seconds);
+    let mut deviation = 0.0f64;
+    for _ in 0..budget.seconds + 1 {
+        let mut s = warm.clone();
+        let t = Instant::now();
+        s.run().map_err(|e| format!("{}: {e}", scene.name()))?;
+        seconds.push(t.elapsed().as_secs_f64() * 1e3);
+        deviation = s
+            .plant
+            .q()
+            .iter()
+            .zip(reference.plant.q())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+    }
+    seconds.remove(0);
+    Ok((median(&mut seconds), deviation))
+}
+
 /// Closed-loop controller updates, each timed alone: (median, p99, p99.9, max) in ns, and the
 /// number of updates that ended with a fault.
 fn bench_controller(mode: Mode, budget: Budget) -> Result<([f64; 4], usize), String> {
@@ -341,6 +383,35 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode, String> {
         if want("simulated_second") {
             out.insert("simulated_second".into(), Value::Object(seconds));
         }
+    }
+    if want("large_step") {
+        let mut large = Map::new();
+        for scene in Scene::ALL {
+            let entry = match bench_large_step(scene, budget) {
+                Ok((ms, dev)) => {
+                    rows.push((
+                        format!("simulated second, {}, 2 ms step", scene.name()),
+                        format!(
+                            "{ms:9.3} ms ({:.0}× real time; |Δq| ≤ {dev:.1e} rad vs 0.5 ms)",
+                            1e3 / ms
+                        ),
+                    ));
+                    json!({
+                        "median_ms": ms, "real_time_factor": 1e3 / ms,
+                        "physics_dt_s": LARGE_STEP_S, "max_joint_deviation_rad": dev,
+                    })
+                }
+                Err(e) => {
+                    rows.push((
+                        format!("simulated second, {}, 2 ms step", scene.name()),
+                        format!("does not hold: {e}"),
+                    ));
+                    json!({ "physics_dt_s": LARGE_STEP_S, "error": e })
+                }
+            };
+            large.insert(scene.name().into(), entry);
+        }
+        out.insert("simulated_second_large_step".into(), Value::Object(large));
     }
     if want("controller") {
         let mut ctl = Map::new();
