@@ -63,7 +63,10 @@ def check_model():
         mujoco.mj_forward(m, d)
         g = d.qfrc_bias.copy()
         full = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, full, d.qM)
+        try:
+            mujoco.mj_fullM(m, d, full)  # MuJoCo >= 3.4
+        except TypeError:
+            mujoco.mj_fullM(m, full, d.qM)
         g_ref = np.array(ref["gravity_torque"])
         m_ref = np.array(ref["mass_matrix"])
         worst_g = max(worst_g, np.max(np.abs(g - g_ref)) / max(1.0, np.max(np.abs(g_ref))))

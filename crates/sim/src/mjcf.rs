@@ -6,8 +6,8 @@
 //! As in [`heavylift_model::urdf`]: body `link{i}` is DH frame `i−1` after the joint motion
 //! `Rz(θ)·Tz(d)`; its hinge (or slide) is about its local `z` at its origin, so MuJoCo's `qpos`
 //! is heavylift's `q`; the fixed part `Tx(a)·Rx(α)` of each DH row goes into the next body's
-//! placement and into the link's inertial frame (`fullinertia` about the centre of mass in DH
-//! frame `i` axes). The AdeptOne's screw joint 4 is exported as a hinge (MJCF has no screw
+//! placement and into the link's inertial (`fullinertia` about the centre of mass, rotated into
+//! the body's axes). The AdeptOne's screw joint 4 is exported as a hinge (MJCF has no screw
 //! joint; its pitch is in a comment).
 //!
 //! # The payload and the gripper
@@ -97,13 +97,15 @@ fn inertial(out: &mut String, indent: &str, body: &Inertia, frame: &Pose) {
     if body.mass <= 0.0 {
         return;
     }
+    // MJCF takes either `quat` or `fullinertia`: the tensor about the centre of mass in the
+    // body's own axes, `R·I·Rᵀ`.
     let pos = frame * nalgebra::Point3::from(body.com);
-    let i = &body.inertia_com;
+    let r = frame.rotation.matrix();
+    let i = r * body.inertia_com * r.transpose();
     let _ = writeln!(
         out,
-        "{indent}<inertial pos=\"{}\" quat=\"{}\" mass=\"{:.12e}\" fullinertia=\"{:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e}\"/>",
+        "{indent}<inertial pos=\"{}\" mass=\"{:.12e}\" fullinertia=\"{:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e}\"/>",
         v3(&pos.coords),
-        quat(frame.rotation.matrix()),
         body.mass,
         i[(0, 0)],
         i[(1, 1)],
