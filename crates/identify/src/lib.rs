@@ -27,6 +27,7 @@ pub mod error;
 pub mod evaluate;
 pub mod feedforward;
 pub mod fit;
+pub mod payload;
 pub mod refit;
 pub mod sample;
 

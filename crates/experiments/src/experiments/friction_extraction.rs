@@ -253,6 +253,16 @@ impl Params {
         }
     }
 
+    /// The evaluation grid over `±v_max` (rad/s) and the torques of recording `rec`.
+    pub fn range_spec(&self, rec: &[Sample], v_max: f64) -> RangeSpec {
+        RangeSpec {
+            n_velocity: self.range.n_velocity,
+            n_torque: self.range.n_torque,
+            min_abs_velocity: self.range.min_abs_velocity_rad_s,
+            ..RangeSpec::from_samples(rec, -v_max, v_max, self.range.torque_factor)
+        }
+    }
+
     /// The start law of the first fit.
     pub fn start_law(&self) -> MotorTorqueFriction {
         let a = self.start_alphas;
@@ -454,6 +464,79 @@ fn installed(
         .and_then(|f| alphas_of(&f.law))
         .ok_or_else(|| fail("the installed law is not eq. 2.19".into()))?;
     Ok((fit, law))
+}
+
+/// Joint `j`'s evaluation grid (the configured velocity range, `v_limit` its velocity limit)
+/// and the range-error maps of `law` against `truth`, raw and with the compensation gain.
+fn range_maps(
+    p: &Params,
+    rec: &[Sample],
+    law: &MotorTorqueFriction,
+    truth: &MotorTorqueFriction,
+    v_limit: f64,
+    j: usize,
+) -> Result<(RangeSpec, RangeError, RangeError), RunError> {
+    let v_rec = rec.iter().map(|s| s.qd.abs()).fold(0.0, f64::max);
+    let v_max = match p.range.velocity {
+        VelocityRange::Recorded => p.range.velocity_factor * v_rec,
+        VelocityRange::Limit => v_limit,
+    };
+    let spec = p.range_spec(rec, v_max);
+    let fitted_law = FrictionLaw::MotorTorque(*law);
+    let true_law = FrictionLaw::MotorTorque(*truth);
+    let err = |e| RunError::Failed(format!("joint {} range: {e}", j + 1));
+    let map = range_error(&fitted_law, &true_law, &spec, 1.0).map_err(err)?;
+    let ff_map = range_error(&fitted_law, &true_law, &spec, p.compensation.gain).map_err(err)?;
+    Ok((spec, map, ff_map))
+}
+
+/// One joint's extraction summary ([`evaluate_extraction`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointExtraction {
+    /// The joint (0-based: 3, 4, 5).
+    pub joint: usize,
+    /// The fit was made (false: the previous law was kept; the errors are NaN).
+    pub fitted: bool,
+    /// Most negative range error (under-compensation) of the raw fitted model, %.
+    pub range_error_pct_min: f64,
+    /// Most positive range error of the raw model, %.
+    pub range_error_pct_max: f64,
+    /// Mean range error of the raw model, %.
+    pub range_error_pct_mean: f64,
+    /// Most positive range error with the compensation gain (over-compensation), %.
+    pub ff_range_error_pct_max: f64,
+}
+
+/// The extraction of a recorded run, as the experiment makes it (module doc, steps 2-3):
+/// refit joints 4-6 through `controller`'s refit path from the neutral start law, and evaluate
+/// each installed law against the plant's true law times `friction_scale[j]` over the
+/// expected range. For experiments built on this one (payload identification, disturbance
+/// study).
+pub fn evaluate_extraction(
+    p: &Params,
+    controller: &mut Controller,
+    model: &Model,
+    friction_scale: &[f64],
+) -> Result<Vec<JointExtraction>, RunError> {
+    let plant_base = PlantParams::for_model(model);
+    let out = controller_refit(controller, p, [p.start_law(); 3], 0.0)?;
+    let mut res = Vec::with_capacity(JOINTS.len());
+    for &j in JOINTS.iter() {
+        let rec = recording(controller, j)?;
+        let truth = scaled_law(&plant_base, j, friction_scale.get(j).copied().unwrap_or(1.0))?;
+        let (fit, law) = installed(&out, controller, j)?;
+        let (_, map, ff_map) = range_maps(p, &rec, &law, &truth, model.joints[j].velocity_limit, j)?;
+        let ok = |v: f64| if fit.fitted { v } else { f64::NAN };
+        res.push(JointExtraction {
+            joint: j,
+            fitted: fit.fitted,
+            range_error_pct_min: ok(map.min),
+            range_error_pct_max: ok(map.max),
+            range_error_pct_mean: ok(map.mean),
+            ff_range_error_pct_max: ok(ff_map.max),
+        });
+    }
+    Ok(res)
 }
 
 /// `|law|` at a sample's inputs (velocity, motor torque).
@@ -658,23 +741,11 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         }
         let v_limit = model.joints[j].velocity_limit;
         let v_rec = rec.iter().map(|s| s.qd.abs()).fold(0.0, f64::max);
-        let v_max = match p.range.velocity {
-            VelocityRange::Recorded => p.range.velocity_factor * v_rec,
-            VelocityRange::Limit => v_limit,
-        };
-        let grid = |v: f64| RangeSpec {
-            n_velocity: p.range.n_velocity,
-            n_torque: p.range.n_torque,
-            min_abs_velocity: p.range.min_abs_velocity_rad_s,
-            ..RangeSpec::from_samples(&rec, -v, v, p.range.torque_factor)
-        };
-        let spec = grid(v_max);
+        let grid = |v: f64| p.range_spec(&rec, v);
+        let (spec, map, ff_map) = range_maps(&p, &rec, &law, &truth, v_limit, j)?;
+        let v_max = spec.velocity_max;
         let fitted_law = FrictionLaw::MotorTorque(law);
         let true_law = FrictionLaw::MotorTorque(truth);
-        let map = range_error(&fitted_law, &true_law, &spec, 1.0)
-            .map_err(|e| RunError::Failed(format!("joint {} range: {e}", j + 1)))?;
-        let ff_map = range_error(&fitted_law, &true_law, &spec, gain)
-            .map_err(|e| RunError::Failed(format!("joint {} range: {e}", j + 1)))?;
         let pts = point_errors(&fitted_law, &true_law, &fit.samples, 1.0);
         let ok = |v: f64| if fit.fitted { v } else { f64::NAN };
         let a = law.alphas();

@@ -6,6 +6,7 @@ pub mod adept_insertion;
 pub mod adept_position;
 pub mod common;
 pub mod environment_step;
+pub mod field;
 pub mod friction_extraction;
 pub mod insertion;
 pub mod plant;
@@ -33,4 +34,6 @@ pub static ALL: &[ExperimentEntry] = &[
     adept_insertion::CORNER_SETTLING,
     adept_insertion::SLOT_SLIDING,
     adept_insertion::TWO_LUG_INSERTION,
+    field::payload_identification::ENTRY,
+    field::disturbance_study::ENTRY,
 ];

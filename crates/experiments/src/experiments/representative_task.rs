@@ -222,6 +222,17 @@ impl Params {
     /// Checks every field against the robot; returns (physics substeps per control period,
     /// control periods per record) and the segments in time order.
     pub fn validate(&self, model: &Model) -> Result<(usize, usize, Vec<Segment>), ConfigError> {
+        self.validate_with(model, (54.0, 120.0))
+    }
+
+    /// [`Self::validate`] with the run's length in `duration_range_s` instead of the task's
+    /// [54, 120] s (for other scripted motions on this loop, e.g. a payload-identification
+    /// procedure).
+    pub fn validate_with(
+        &self,
+        model: &Model,
+        duration_range_s: (f64, f64),
+    ) -> Result<(usize, usize, Vec<Segment>), ConfigError> {
         let n = model.dof();
         if n != 6 || !model.name.starts_with("heavy-lift") {
             return Err(invalid(
@@ -229,7 +240,12 @@ impl Params {
                 format!("needs a heavy-lift robot, got {} ({n} joints)", model.name),
             ));
         }
-        in_range("duration_s", self.duration_s, 54.0, 120.0)?;
+        in_range(
+            "duration_s",
+            self.duration_s,
+            duration_range_s.0,
+            duration_range_s.1,
+        )?;
         if self.q_a.len() != n {
             return Err(invalid("q_a", format!("needs {n} values")));
         }
@@ -340,6 +356,11 @@ struct Recording {
     min_measure: f64,
 }
 
+/// Called after every plant reading, before the controller's update: the task time (s), the
+/// measurements (which it may alter, e.g. a sensor bias), the plant (ground truth) and the
+/// controller (e.g. to install an identified payload between updates).
+pub type MeasureHook<'a> = &'a mut dyn FnMut(f64, &mut Measurements, &mut Plant, &mut Controller);
+
 #[allow(clippy::too_many_arguments)]
 fn simulate(
     p: &Params,
@@ -350,6 +371,7 @@ fn simulate(
     (sub, rec): (usize, usize),
     progress: (f64, f64),
     plant_hook: &dyn Fn(&mut PlantParams),
+    mut on_measure: Option<MeasureHook<'_>>,
 ) -> Result<(Recording, Controller), RunError> {
     let n = model.dof();
     let failed = |what: &str, e: &dyn std::fmt::Display| RunError::Failed(format!("{what}: {e}"));
@@ -386,10 +408,13 @@ fn simulate(
     let mut m = Measurements::new(model, 3);
     let mut cmd = Commands::new(model);
     plant.read(&mut m);
+    let t0 = m.time_s;
+    if let Some(h) = on_measure.as_mut() {
+        h(0.0, &mut m, &mut plant, &mut controller);
+    }
     controller
         .activate(&m)
         .map_err(|e| failed("activation", &e))?;
-    let t0 = m.time_s;
     let tc = p.timing.control_period_s;
     let steps = (p.duration_s / tc).round() as usize;
     let mut out = Recording {
@@ -399,6 +424,9 @@ fn simulate(
     for k in 0..=steps {
         plant.read(&mut m);
         let t = m.time_s - t0;
+        if let Some(h) = on_measure.as_mut() {
+            h(t, &mut m, &mut plant, &mut controller);
+        }
         let input = OperatorInput {
             joystick: joystick(segments, t),
             ..OperatorInput::default()
@@ -481,8 +509,92 @@ pub fn simulate_run(
         (sub, rec),
         progress,
         plant_hook,
+        None,
     )?;
     Ok(controller)
+}
+
+/// How a [`simulate_custom`] run differs from the task's own.
+pub struct CustomRun<'a> {
+    /// The plant's robot (e.g. carrying an off-nominal payload); `None`: the task's robot.
+    pub plant_model: Option<&'a Model>,
+    /// The controller's own model; `None`: the plant's with the task's `[controller]` payload
+    /// errors.
+    pub controller_model: Option<&'a Model>,
+    /// Changes the plant parameters after the run's own settings (gripper, ship, sensors).
+    pub plant_hook: &'a dyn Fn(&mut PlantParams),
+    /// Called after every plant reading ([`MeasureHook`]).
+    pub on_measure: Option<MeasureHook<'a>>,
+    /// (start, share) of the progress bar.
+    pub progress: (f64, f64),
+    /// Task-time window `[from, to]` (s) over which the tracking error is measured
+    /// (`(0, f64::INFINITY)`: the whole run).
+    pub metric_window_s: (f64, f64),
+}
+
+/// The tracking error of a run (the task's metric: perpendicular to the desired path, the
+/// `[metric]` windows).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tracking {
+    /// Largest error, m.
+    pub max_m: f64,
+    /// Mean error, m.
+    pub mean_m: f64,
+    /// Largest error after the first segment (the observers have learnt), m.
+    pub max_after_first_segment_m: f64,
+}
+
+/// One run of the task with the switches `run` and the differences of `custom`; returns the
+/// controller at the end (its recorders hold the observer data) and the run's tracking error.
+pub fn simulate_custom(
+    p: &Params,
+    run: RunCfg,
+    custom: CustomRun<'_>,
+) -> Result<(Controller, Tracking), RunError> {
+    let robot = heavylift_model::load(&p.robot).map_err(|e| invalid("robot", e))?;
+    let model = custom.plant_model.unwrap_or(&robot);
+    let (sub, rec, segments) = p.validate_with(model, (1.0, 1000.0))?;
+    let ctrl_model = match custom.controller_model {
+        Some(m) => m.clone(),
+        None => controller_model(p, model)?,
+    };
+    let (r, controller) = simulate(
+        p,
+        model,
+        &ctrl_model,
+        &segments,
+        run,
+        (sub, rec),
+        custom.progress,
+        custom.plant_hook,
+        custom.on_measure,
+    )?;
+    let rp = p.timing.record_period_s;
+    let back = (p.metric.window_back_s / rp).round() as usize;
+    let ahead = (p.metric.window_ahead_s / rp).round() as usize;
+    let all = perpendicular_tracking_error(&r.actual, &r.desired, back, ahead);
+    let (from, to) = custom.metric_window_s;
+    let window = |after: f64| -> Vec<f64> {
+        r.t.iter()
+            .zip(&all)
+            .filter(|(t, _)| **t >= from.max(after) && **t <= to)
+            .map(|(_, v)| *v)
+            .collect()
+    };
+    let e = window(from);
+    let first_end = segments
+        .iter()
+        .find(|s| s.end_s > from)
+        .map(|s| s.end_s)
+        .unwrap_or(from);
+    Ok((
+        controller,
+        Tracking {
+            max_m: max(&e),
+            mean_m: mean(&e),
+            max_after_first_segment_m: max(&window(first_end)),
+        },
+    ))
 }
 
 /// Runs the experiment.
@@ -509,6 +621,7 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
                 (sub, rec),
                 (i as f64 / 3.0, 1.0 / 3.0),
                 &|pp: &mut PlantParams| pp.gripper = gripper,
+                None,
             )?
             .0,
         );
