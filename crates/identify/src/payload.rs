@@ -169,9 +169,8 @@ pub fn regressor(s: &PayloadSample) -> Regressor {
     // Torque rows.
     y.fixed_view_mut::<3, 3>(3, index::FIRST_MOMENT)
         .copy_from(&(-skew(&g)));
-    y.fixed_view_mut::<3, 6>(3, index::INERTIA).copy_from(
-        &(-(inertia_map(&s.alpha_sensor) + w * inertia_map(&s.omega_sensor))),
-    );
+    y.fixed_view_mut::<3, 6>(3, index::INERTIA)
+        .copy_from(&(-(inertia_map(&s.alpha_sensor) + w * inertia_map(&s.omega_sensor))));
     y.fixed_view_mut::<3, 3>(3, index::TORQUE_BIAS)
         .copy_from(&Matrix3::identity());
     y
@@ -209,11 +208,20 @@ impl PayloadParams {
     pub fn to_vector(&self) -> ParamVector {
         let m = self.mass_kg;
         let c = self.com_sensor_m;
-        let io = self.inertia_com_sensor + (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * m;
+        let io =
+            self.inertia_com_sensor + (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * m;
         let mut p = ParamVector::zeros();
         p[index::MASS] = m;
-        p.fixed_rows_mut::<3>(index::FIRST_MOMENT).copy_from(&(c * m));
-        let v = [io[(0, 0)], io[(0, 1)], io[(0, 2)], io[(1, 1)], io[(1, 2)], io[(2, 2)]];
+        p.fixed_rows_mut::<3>(index::FIRST_MOMENT)
+            .copy_from(&(c * m));
+        let v = [
+            io[(0, 0)],
+            io[(0, 1)],
+            io[(0, 2)],
+            io[(1, 1)],
+            io[(1, 2)],
+            io[(2, 2)],
+        ];
         for (k, x) in v.iter().enumerate() {
             p[index::INERTIA + k] = *x;
         }
@@ -250,7 +258,7 @@ impl PayloadParams {
     /// Mass positive and the inertia about the centre of mass positive semi-definite with
     /// the triangle inequalities (a real rigid body), within `tol` kg·m².
     pub fn is_physical(&self, tol: f64) -> bool {
-        if !(self.mass_kg > 0.0) {
+        if self.mass_kg.is_nan() || self.mass_kg <= 0.0 {
             return false;
         }
         let e = self.inertia_com_sensor.symmetric_eigenvalues();
@@ -285,7 +293,9 @@ pub enum PayloadIdError {
     },
     /// The orientations do not determine the parameters (e.g. gravity in the sensor frame
     /// took only two values, leaving the centre of mass along their difference unobservable).
-    #[error("the poses do not determine the payload (condition number {condition:.3e} > {limit:.1e})")]
+    #[error(
+        "the poses do not determine the payload (condition number {condition:.3e} > {limit:.1e})"
+    )]
     NotExcited {
         /// Condition number of the scaled normal matrix.
         condition: f64,
@@ -411,19 +421,21 @@ pub fn identify_static(
         let svd = scaled.clone().svd(false, false);
         let smax = svd.singular_values.max();
         let smin = svd.singular_values.min();
-        let condition = if smin > 0.0 { smax / smin } else { f64::INFINITY };
-        if !(condition <= config.max_condition) {
+        let condition = if smin > 0.0 {
+            smax / smin
+        } else {
+            f64::INFINITY
+        };
+        if condition.is_nan() || condition > config.max_condition {
             return Err(PayloadIdError::NotExcited {
                 condition,
                 limit: config.max_condition,
             });
         }
-        let inv = scaled
-            .try_inverse()
-            .ok_or(PayloadIdError::NotExcited {
-                condition,
-                limit: config.max_condition,
-            })?;
+        let inv = scaled.try_inverse().ok_or(PayloadIdError::NotExcited {
+            condition,
+            limit: config.max_condition,
+        })?;
         let a_inv = &dm * inv * &dm;
         let x = &a_inv * &b;
         // Residuals.
@@ -674,7 +686,7 @@ impl OnlinePayloadEstimator {
     /// Feeds one sample taken `dt` seconds after the previous one (the random walk's time
     /// step). Returns whether the sample was used (false: gated or not finite).
     pub fn update(&mut self, s: &PayloadSample, dt: f64) -> bool {
-        if !s.is_finite() || !(dt.is_finite() && dt >= 0.0) {
+        if !(s.is_finite() && dt.is_finite() && dt >= 0.0) {
             return false;
         }
         // Random walk of the parameters.
@@ -705,7 +717,7 @@ impl OnlinePayloadEstimator {
             return false;
         };
         let nis = innov.dot(&chol.solve(&innov));
-        if !(nis <= self.params.gate_chi2) {
+        if nis.is_nan() || nis > self.params.gate_chi2 {
             self.gated += 1;
             return false;
         }
@@ -1005,7 +1017,13 @@ mod tests {
 
     /// Readings of `p` held still in `n` orientations (wrist-like rotations), `per` samples
     /// each, with noise.
-    fn static_set(p: &PayloadParams, rots: &[Rotation3<f64>], per: usize, noise: (f64, f64), seed: u64) -> Vec<PayloadSample> {
+    fn static_set(
+        p: &PayloadParams,
+        rots: &[Rotation3<f64>],
+        per: usize,
+        noise: (f64, f64),
+        seed: u64,
+    ) -> Vec<PayloadSample> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut out = Vec::new();
         for r in rots {
@@ -1038,7 +1056,11 @@ mod tests {
         let p = light();
         let set = static_set(&p, &four_poses(), 1, (0.0, 0.0), 1);
         let e = identify_static(&set, &StaticIdConfig::default()).unwrap();
-        assert!((e.payload.mass_kg - p.mass_kg).abs() < 1e-8, "{}", e.payload.mass_kg);
+        assert!(
+            (e.payload.mass_kg - p.mass_kg).abs() < 1e-8,
+            "{}",
+            e.payload.mass_kg
+        );
         assert!((e.payload.com_sensor_m - p.com_sensor_m).norm() < 1e-9);
         assert!((e.payload.force_bias_n - p.force_bias_n).norm() < 1e-7);
         assert!((e.payload.torque_bias_nm - p.torque_bias_nm).norm() < 1e-7);
@@ -1068,7 +1090,11 @@ mod tests {
             worst_m = worst_m.max(dm.abs());
             worst_c = worst_c.max(dc.amax());
             // The residual spread finds the noise levels.
-            assert!((e.residual_force_rms_n - 2.0).abs() < 0.2, "{}", e.residual_force_rms_n);
+            assert!(
+                (e.residual_force_rms_n - 2.0).abs() < 0.2,
+                "{}",
+                e.residual_force_rms_n
+            );
             assert!((e.residual_torque_rms_nm - 1.0).abs() < 0.1);
             assert!(e.mass_std_kg < 0.05 && e.com_std_m.amax() < 5e-4);
         }
@@ -1079,7 +1105,10 @@ mod tests {
     #[test]
     fn static_refuses_poses_that_do_not_determine_the_payload() {
         let p = light();
-        let two = vec![Rotation3::identity(), Rotation3::from_euler_angles(0.0, 0.0, 1.2)];
+        let two = vec![
+            Rotation3::identity(),
+            Rotation3::from_euler_angles(0.0, 0.0, 1.2),
+        ];
         let set = static_set(&p, &two, 10, (0.0, 0.0), 1);
         match identify_static(&set, &StaticIdConfig::default()) {
             Err(PayloadIdError::NotExcited { condition, .. }) => assert!(condition > 1e8),
@@ -1250,7 +1279,11 @@ mod tests {
         }
         let s = last.unwrap();
         let rt = rot.inverse();
-        assert!((s.accel_sensor - rt * acc).norm() < 1e-6, "{}", s.accel_sensor);
+        assert!(
+            (s.accel_sensor - rt * acc).norm() < 1e-6,
+            "{}",
+            s.accel_sensor
+        );
         assert!((s.alpha_sensor - rt * alpha).norm() < 1e-6);
         assert!((s.gravity_sensor - rt * g).norm() < 1e-9);
         assert!((s.force_sensor_n - Vector3::new(1.0, 2.0, 3.0)).norm() < 1e-9);

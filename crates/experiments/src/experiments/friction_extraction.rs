@@ -523,9 +523,14 @@ pub fn evaluate_extraction(
     let mut res = Vec::with_capacity(JOINTS.len());
     for &j in JOINTS.iter() {
         let rec = recording(controller, j)?;
-        let truth = scaled_law(&plant_base, j, friction_scale.get(j).copied().unwrap_or(1.0))?;
+        let truth = scaled_law(
+            &plant_base,
+            j,
+            friction_scale.get(j).copied().unwrap_or(1.0),
+        )?;
         let (fit, law) = installed(&out, controller, j)?;
-        let (_, map, ff_map) = range_maps(p, &rec, &law, &truth, model.joints[j].velocity_limit, j)?;
+        let (_, map, ff_map) =
+            range_maps(p, &rec, &law, &truth, model.joints[j].velocity_limit, j)?;
         let ok = |v: f64| if fit.fitted { v } else { f64::NAN };
         res.push(JointExtraction {
             joint: j,

@@ -144,7 +144,10 @@ impl Params {
         }
         for (i, s) in l.sea_state.iter().enumerate() {
             if *s > 6 {
-                return Err(invalid(&format!("levels.sea_state[{i}]"), format!("{s} is outside 0-6")));
+                return Err(invalid(
+                    &format!("levels.sea_state[{i}]"),
+                    format!("{s} is outside 0-6"),
+                ));
             }
         }
         for (i, v) in l.payload_error.iter().enumerate() {
@@ -176,8 +179,18 @@ impl Params {
             return Err(invalid("ship.components", "must be in 1..=32"));
         }
         in_range("ship.band_low_ratio", s.band_low_ratio, 1e-3, 10.0)?;
-        in_range("ship.band_high_ratio", s.band_high_ratio, s.band_low_ratio + 1e-6, 20.0)?;
-        in_range("ship.ramp_time_s", s.ramp_time_s, 0.0, self.preroll_s.max(0.0) + 1e-9)?;
+        in_range(
+            "ship.band_high_ratio",
+            s.band_high_ratio,
+            s.band_low_ratio + 1e-6,
+            20.0,
+        )?;
+        in_range(
+            "ship.ramp_time_s",
+            s.ramp_time_s,
+            0.0,
+            self.preroll_s.max(0.0) + 1e-9,
+        )?;
         Ok(())
     }
 
@@ -193,7 +206,10 @@ impl Params {
         let mut out = vec![base];
         match self.grid {
             Grid::OneAtATime => {
-                out.extend(l.sea_state.iter().skip(1).map(|&s| Point { sea_state: s, ..base }));
+                out.extend(l.sea_state.iter().skip(1).map(|&s| Point {
+                    sea_state: s,
+                    ..base
+                }));
                 out.extend(l.payload_error.iter().skip(1).map(|&v| Point {
                     payload_error: v,
                     ..base
@@ -360,7 +376,11 @@ fn bars_svg(results: &[PointResult]) -> String {
             .x_label_formatter(&lab)
             .y_desc("|range error| (%)")
             .draw()?;
-        let colours = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44)];
+        let colours = [
+            RGBColor(31, 119, 180),
+            RGBColor(214, 39, 40),
+            RGBColor(44, 160, 44),
+        ];
         for (k, col) in colours.into_iter().enumerate() {
             let jname = format!("joint {}", JOINTS[k] + 1);
             c.draw_series(results.iter().enumerate().filter_map(|(i, r)| {
@@ -370,7 +390,10 @@ fn bars_svg(results: &[PointResult]) -> String {
                     return None;
                 }
                 let mut bar = Rectangle::new(
-                    [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), v)],
+                    [
+                        (SegmentValue::Exact(i), 0.0),
+                        (SegmentValue::Exact(i + 1), v),
+                    ],
                     col.filled(),
                 );
                 let left = 12 + 28 * k as i32;
@@ -381,7 +404,10 @@ fn bars_svg(results: &[PointResult]) -> String {
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], col.filled()));
         }
         c.draw_series(std::iter::once(PathElement::new(
-            vec![(SegmentValue::Exact(0), 20.0), (SegmentValue::Exact(n), 20.0)],
+            vec![
+                (SegmentValue::Exact(0), 20.0),
+                (SegmentValue::Exact(n), 20.0),
+            ],
             BLACK.stroke_width(1),
         )))?
         .label("20 % (3.2.2: at least 80 % compensated)")
@@ -411,17 +437,28 @@ fn bars_svg(results: &[PointResult]) -> String {
             .x_label_formatter(&lab)
             .y_desc("tracking error (mm)")
             .draw()?;
-        for (k, (col, name)) in [(RGBColor(148, 103, 189), "max"), (RGBColor(255, 127, 14), "mean")]
-            .into_iter()
-            .enumerate()
+        for (k, (col, name)) in [
+            (RGBColor(148, 103, 189), "max"),
+            (RGBColor(255, 127, 14), "mean"),
+        ]
+        .into_iter()
+        .enumerate()
         {
             t.draw_series(results.iter().enumerate().filter_map(|(i, r)| {
-                let v = 1000.0 * if k == 0 { r.max_tracking_m } else { r.mean_tracking_m };
+                let v = 1000.0
+                    * if k == 0 {
+                        r.max_tracking_m
+                    } else {
+                        r.mean_tracking_m
+                    };
                 if !v.is_finite() {
                     return None;
                 }
                 let mut bar = Rectangle::new(
-                    [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), v)],
+                    [
+                        (SegmentValue::Exact(i), 0.0),
+                        (SegmentValue::Exact(i + 1), v),
+                    ],
                     col.filled(),
                 );
                 let left = 20 + 36 * k as i32;
@@ -432,7 +469,10 @@ fn bars_svg(results: &[PointResult]) -> String {
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], col.filled()));
         }
         t.draw_series(std::iter::once(PathElement::new(
-            vec![(SegmentValue::Exact(0), 25.0), (SegmentValue::Exact(n), 25.0)],
+            vec![
+                (SegmentValue::Exact(0), 25.0),
+                (SegmentValue::Exact(n), 25.0),
+            ],
             BLACK.stroke_width(1),
         )))?
         .label("2.5 cm goal (3.2.1)")
@@ -555,7 +595,11 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     // The baseline is friction-extraction's own run (with the hold): its acceptance holds.
     let fe_min = fe_params.checks.min_range_error_pct;
     for k in JOINTS {
-        out.check(&format!("range_error_pct_min.j{}.baseline", k + 1), ">=", fe_min);
+        out.check(
+            &format!("range_error_pct_min.j{}.baseline", k + 1),
+            ">=",
+            fe_min,
+        );
     }
     out.check("max_tracking_error_m.baseline", "<", 0.025);
     out.plots.push(Plot {
@@ -587,7 +631,10 @@ mod tests {
     use crate::experiments::common::testing::assert_err_names;
 
     fn params() -> Params {
-        ExperimentConfig::parse(ENTRY.name, TOML).unwrap().typed().unwrap()
+        ExperimentConfig::parse(ENTRY.name, TOML)
+            .unwrap()
+            .typed()
+            .unwrap()
     }
 
     #[test]
@@ -596,7 +643,10 @@ mod tests {
         for (set, key) in [
             ("levels.sea_state=[0,7]", "levels.sea_state[1]"),
             ("levels.encoder_counts=[0,10]", "levels.encoder_counts[1]"),
-            ("payload_error.mass_increase=2", "payload_error.mass_increase"),
+            (
+                "payload_error.mass_increase=2",
+                "payload_error.mass_increase",
+            ),
         ] {
             let mut c = ExperimentConfig::parse(ENTRY.name, TOML).unwrap();
             c.set(set).unwrap();
@@ -631,7 +681,10 @@ mod tests {
         p.grid = Grid::Full;
         let full = p.points();
         assert_eq!(full.len(), 3 * 2 * 3 * 2);
-        assert_eq!(full.last().unwrap().label(), "ss6+payload1+sensors2+enc4096");
+        assert_eq!(
+            full.last().unwrap().label(),
+            "ss6+payload1+sensors2+enc4096"
+        );
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //!
 //! Both experiments here evaluate the position-control representative task the way
 //! `friction-extraction` records it (the compensated task of 3.2.1 followed by the wrist
-//! training motion, [`friction_extraction::task_params`]) under conditions the thesis's
+//! training motion, [`fe::task_params`]) under conditions the thesis's
 //! simulations assumed away (3.1: exact models, perfect sensors, no ship motion), and report
 //! the two figures 5.1 asks about: the representative task's tracking error and the
 //! friction-extraction range errors of joints 4-6 ([`evaluate_task`]).
@@ -71,7 +71,12 @@ impl SensorErrors {
         let k = |f: &str| format!("{key}.{f}");
         in_range(&k("force_noise_n"), self.force_noise_n, 0.0, 100.0)?;
         in_range(&k("torque_noise_nm"), self.torque_noise_nm, 0.0, 100.0)?;
-        in_range(&k("accelerometer_noise"), self.accelerometer_noise, 0.0, 1.0)?;
+        in_range(
+            &k("accelerometer_noise"),
+            self.accelerometer_noise,
+            0.0,
+            1.0,
+        )?;
         in_range(&k("encoder_resolution"), self.encoder_resolution, 0.0, 0.01)?;
         for i in 0..3 {
             in_range(
@@ -194,7 +199,13 @@ impl TaskEval {
         self.joints
             .iter()
             .map(|j| j.range_error_pct_min)
-            .fold(f64::INFINITY, |a, b| if b.is_nan() || a.is_nan() { f64::NAN } else { a.min(b) })
+            .fold(f64::INFINITY, |a, b| {
+                if b.is_nan() || a.is_nan() {
+                    f64::NAN
+                } else {
+                    a.min(b)
+                }
+            })
     }
 
     /// The largest |range error| over joints 4-6 (either sign; NaN if a joint was not
@@ -203,7 +214,13 @@ impl TaskEval {
         self.joints
             .iter()
             .map(|j| j.range_error_pct_min.abs().max(j.range_error_pct_max.abs()))
-            .fold(0.0, |a: f64, b| if b.is_nan() || a.is_nan() { f64::NAN } else { a.max(b) })
+            .fold(0.0, |a: f64, b| {
+                if b.is_nan() || a.is_nan() {
+                    f64::NAN
+                } else {
+                    a.max(b)
+                }
+            })
     }
 }
 

@@ -47,7 +47,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
 use super::super::representative_task::{self as rt, CustomRun, Segment, SegmentMode};
-use super::{evaluate_task, extraction_setup, in_range, invalid, SensorErrors, TaskConditions, TaskEval};
+use super::{
+    evaluate_task, extraction_setup, in_range, invalid, SensorErrors, TaskConditions, TaskEval,
+};
 use crate::plot::{Chart, PlotSeries};
 use crate::registry::{ExperimentEntry, RunError};
 use crate::{ConfigError, ExperimentConfig, Outcome, Series};
@@ -157,7 +159,10 @@ impl Params {
         in_range("procedure.sample_period_s", pr.sample_period_s, 1e-3, 1.0)?;
         in_range("procedure.rest_speed", pr.rest_speed, 1e-9, 1.0)?;
         if pr.wrist_deg.len() < 3 {
-            return Err(invalid("procedure.wrist_deg", "needs at least 3 orientations"));
+            return Err(invalid(
+                "procedure.wrist_deg",
+                "needs at least 3 orientations",
+            ));
         }
         for (i, w) in pr.wrist_deg.iter().enumerate() {
             for (k, v) in w.iter().enumerate() {
@@ -187,7 +192,12 @@ impl Params {
             0.0,
             100.0,
         )?;
-        in_range("checks.max_com_error_m", self.checks.max_com_error_m, 0.0, 1.0)?;
+        in_range(
+            "checks.max_com_error_m",
+            self.checks.max_com_error_m,
+            0.0,
+            1.0,
+        )?;
         Ok(())
     }
 }
@@ -220,7 +230,12 @@ fn sensor_payload(model: &Model) -> PayloadParams {
 
 /// A payload estimated in the sensor frame as the model's payload (link-6 frame), with the
 /// inertia about the centre of mass taken from `keep_inertia`.
-fn model_payload(model: &Model, mass: f64, com_sensor: &Vector3<f64>, keep_inertia: &Inertia) -> Inertia {
+fn model_payload(
+    model: &Model,
+    mass: f64,
+    com_sensor: &Vector3<f64>,
+    keep_inertia: &Inertia,
+) -> Inertia {
     let e = model.endpoint.pose_in_last_link;
     Inertia {
         mass,
@@ -405,7 +420,11 @@ fn task_run(
                 let f = &m.contact_wrench;
                 if let Some(s) = filter.update(&f.force, &f.torque, &g, &r, &v, &w, dt) {
                     if t - last_update >= up - 1e-9 {
-                        let h = if last_update.is_finite() { t - last_update } else { up };
+                        let h = if last_update.is_finite() {
+                            t - last_update
+                        } else {
+                            up
+                        };
                         last_update = t;
                         est.update(&s, h);
                         let e = est.estimate();
@@ -572,15 +591,24 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
 
     for (name, (eval, wr)) in MODELS.iter().zip(&evals) {
         out.metric(format!("max_tracking_error_m.{name}"), eval.tracking.max_m);
-        out.metric(format!("mean_tracking_error_m.{name}"), eval.tracking.mean_m);
+        out.metric(
+            format!("mean_tracking_error_m.{name}"),
+            eval.tracking.mean_m,
+        );
         out.metric(
             format!("max_tracking_error_after_first_segment_m.{name}"),
             eval.tracking.max_after_first_segment_m,
         );
         for j in &eval.joints {
             let jn = format!("j{}", j.joint + 1);
-            out.metric(format!("range_error_pct_min.{jn}.{name}"), j.range_error_pct_min);
-            out.metric(format!("range_error_pct_max.{jn}.{name}"), j.range_error_pct_max);
+            out.metric(
+                format!("range_error_pct_min.{jn}.{name}"),
+                j.range_error_pct_min,
+            );
+            out.metric(
+                format!("range_error_pct_max.{jn}.{name}"),
+                j.range_error_pct_max,
+            );
             out.metric(
                 format!("ff_range_error_pct_max.{jn}.{name}"),
                 j.ff_range_error_pct_max,
@@ -605,7 +633,11 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     let goal_m = p.checks.max_mass_error_pct;
     let goal_c = p.checks.max_com_error_m;
     for k in ["static_mass_error_pct.realistic", "online_mass_error_pct"] {
-        let v = out.metrics.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+        let v = out
+            .metrics
+            .get(k)
+            .and_then(|v| v.as_f64())
+            .unwrap_or(f64::NAN);
         out.metric(format!("abs_{k}"), v.abs());
         out.check(&format!("abs_{k}"), "<=", goal_m);
     }
@@ -616,10 +648,7 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     out.check("weight_removal_force_rest_max_n.identified", "<", wr_n);
 
     // Series and plots.
-    let mut s = Series::new(
-        "online_estimate",
-        &["t_s", "mass_error_pct", "com_error_m"],
-    );
+    let mut s = Series::new("online_estimate", &["t_s", "mass_error_pct", "com_error_m"]);
     for (t, m, c) in trace {
         s.push(&[*t, *m, *c]);
     }
@@ -629,10 +658,7 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         x_label: "task time (s)".into(),
         y_label: "error (% of mass; mm of centre of mass)".into(),
         series: vec![
-            PlotSeries::line(
-                "mass error (%)",
-                trace.iter().map(|e| (e.0, e.1)).collect(),
-            ),
+            PlotSeries::line("mass error (%)", trace.iter().map(|e| (e.0, e.1)).collect()),
             PlotSeries::line(
                 "centre-of-mass error (mm)",
                 trace.iter().map(|e| (e.0, 1000.0 * e.2)).collect(),
@@ -700,7 +726,10 @@ mod tests {
     use heavylift_identify::payload::PayloadParams;
 
     fn params() -> Params {
-        ExperimentConfig::parse(ENTRY.name, TOML).unwrap().typed().unwrap()
+        ExperimentConfig::parse(ENTRY.name, TOML)
+            .unwrap()
+            .typed()
+            .unwrap()
     }
 
     #[test]
@@ -781,7 +810,13 @@ mod tests {
 
     #[test]
     fn converged_time_is_the_start_of_the_last_run_within_goals() {
-        let tr = vec![(0.0, 5.0, 0.01), (1.0, 0.5, 0.004), (2.0, 2.0, 0.001), (3.0, 0.1, 0.001), (4.0, 0.2, 0.002)];
+        let tr = vec![
+            (0.0, 5.0, 0.01),
+            (1.0, 0.5, 0.004),
+            (2.0, 2.0, 0.001),
+            (3.0, 0.1, 0.001),
+            (4.0, 0.2, 0.002),
+        ];
         assert_eq!(converged_time(&tr, 1.0, 0.005), 3.0);
         let bad = vec![(0.0, 0.1, 0.001), (1.0, 5.0, 0.001)];
         assert!(converged_time(&bad, 1.0, 0.005).is_nan());
