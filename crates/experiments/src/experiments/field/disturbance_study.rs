@@ -570,9 +570,9 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     );
     for r in &results {
         let l = r.point.label();
-        out.metric(format!("max_tracking_error_m.{l}"), r.max_tracking_m);
-        out.metric(format!("mean_tracking_error_m.{l}"), r.mean_tracking_m);
-        out.metric(format!("worst_abs_range_error_pct.{l}"), r.worst_abs);
+        out.metric(format!("max_tracking_error_m.{l}"), r.max_tracking_m, "m");
+        out.metric(format!("mean_tracking_error_m.{l}"), r.mean_tracking_m, "m");
+        out.metric(format!("worst_abs_range_error_pct.{l}"), r.worst_abs, "%");
         let mut row = vec![
             r.point.sea_state as f64,
             r.point.payload_error,
@@ -583,14 +583,14 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         ];
         for (k, (a, b)) in r.range.iter().enumerate() {
             let j = JOINTS[k] + 1;
-            out.metric(format!("range_error_pct_min.j{j}.{l}"), *a);
-            out.metric(format!("range_error_pct_max.j{j}.{l}"), *b);
+            out.metric(format!("range_error_pct_min.j{j}.{l}"), *a, "%");
+            out.metric(format!("range_error_pct_max.j{j}.{l}"), *b, "%");
             row.push(*a);
             row.push(*b);
         }
         series.push(&row);
     }
-    out.metric("grid_points", results.len() as f64);
+    out.metric("grid_points", results.len() as f64, "count");
     out.series.push(series);
     // The baseline is friction-extraction's own run (with the hold): its acceptance holds.
     let fe_min = fe_params.checks.min_range_error_pct;

@@ -505,18 +505,19 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
             (0.1 * i as f64, 0.1),
         )?;
         let (em, ec) = errors(&truth, e.payload.mass_kg, &e.payload.com_sensor_m);
-        out.metric(format!("static_mass_error_pct.{name}"), em);
-        out.metric(format!("static_com_error_m.{name}"), ec);
-        out.metric(format!("static_mass_std_kg.{name}"), e.mass_std_kg);
-        out.metric(format!("static_com_std_m.{name}"), e.com_std_m.norm());
-        out.metric(format!("static_condition.{name}"), e.condition);
+        out.metric(format!("static_mass_error_pct.{name}"), em, "%");
+        out.metric(format!("static_com_error_m.{name}"), ec, "m");
+        out.metric(format!("static_mass_std_kg.{name}"), e.mass_std_kg, "kg");
+        out.metric(format!("static_com_std_m.{name}"), e.com_std_m.norm(), "m");
+        out.metric(format!("static_condition.{name}"), e.condition, "1");
         out.metric(
             format!("static_force_bias_error_n.{name}"),
             (e.payload.force_bias_n - Vector3::from(sensors.contact_force_bias_n)).norm(),
+            "N",
         );
         statics.push(e);
     }
-    out.metric("static_samples", statics[1].samples as f64);
+    out.metric("static_samples", statics[1].samples as f64, "count");
     let identified = nominal.with_payload(model_payload(
         &nominal,
         statics[1].payload.mass_kg,
@@ -551,82 +552,107 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     crate::progress::report(1.0);
 
     // Metrics.
-    out.metric("true_mass_kg", truth.mass_kg);
-    out.metric("nominal_mass_kg", nominal.payload.mass);
+    out.metric("true_mass_kg", truth.mass_kg, "kg");
+    out.metric("nominal_mass_kg", nominal.payload.mass, "kg");
     out.metric(
         "true_com_offset_m",
         (plant_model.payload.com - nominal.payload.com).norm(),
+        "m",
     );
     let (em, ec) = errors(&truth, prior.mass_kg, &prior.com_sensor_m);
-    out.metric("nominal_mass_error_pct", em);
-    out.metric("nominal_com_error_m", ec);
+    out.metric("nominal_mass_error_pct", em, "%");
+    out.metric("nominal_com_error_m", ec, "m");
     let (est, trace) = &online;
     let e = est.estimate();
     let (om, oc) = errors(&truth, e.payload.mass_kg, &e.payload.com_sensor_m);
-    out.metric("online_mass_error_pct", om);
-    out.metric("online_com_error_m", oc);
-    out.metric("online_mass_std_kg", e.mass_std_kg);
-    out.metric("online_com_std_m", e.com_std_m.norm());
+    out.metric("online_mass_error_pct", om, "%");
+    out.metric("online_com_error_m", oc, "m");
+    out.metric("online_mass_std_kg", e.mass_std_kg, "kg");
+    out.metric("online_com_std_m", e.com_std_m.norm(), "m");
     out.metric(
         "online_converged_time_s",
         converged_time(trace, p.checks.max_mass_error_pct, p.checks.max_com_error_m),
+        "s",
     );
-    out.metric("online_samples_used", e.used as f64);
-    out.metric("online_samples_gated", e.gated as f64);
+    out.metric("online_samples_used", e.used as f64, "count");
+    out.metric("online_samples_gated", e.gated as f64, "count");
     // Inertia: which elements the motion excited (posterior std below half the prior).
     let excited: Vec<usize> = (0..6)
         .filter(|k| e.std_ratio[heavylift_identify::payload::index::INERTIA + k] < 0.5)
         .collect();
-    out.metric("online_inertia_elements_identified", excited.len() as f64);
+    out.metric(
+        "online_inertia_elements_identified",
+        excited.len() as f64,
+        "count",
+    );
     let ti = truth.to_vector();
     let ei = e.payload.to_vector();
+    // Worst error of an identified element, in % of the largest true moment of inertia
+    // about the sensor origin.
+    let i0 = heavylift_identify::payload::index::INERTIA;
+    let scale = [ti[i0], ti[i0 + 3], ti[i0 + 5]]
+        .iter()
+        .fold(0.0_f64, |a, b| a.max(b.abs()));
     let worst_inertia = excited
         .iter()
-        .map(|k| {
-            let i = heavylift_identify::payload::index::INERTIA + k;
-            (ei[i] - ti[i]).abs()
-        })
+        .map(|k| 100.0 * (ei[i0 + k] - ti[i0 + k]).abs() / scale)
         .fold(f64::NAN, f64::max);
-    out.metric("online_inertia_error_max_kgm2", worst_inertia);
+    out.metric("online_inertia_error_max_pct", worst_inertia, "%");
 
     for (name, (eval, wr)) in MODELS.iter().zip(&evals) {
-        out.metric(format!("max_tracking_error_m.{name}"), eval.tracking.max_m);
+        out.metric(
+            format!("max_tracking_error_m.{name}"),
+            eval.tracking.max_m,
+            "m",
+        );
         out.metric(
             format!("mean_tracking_error_m.{name}"),
             eval.tracking.mean_m,
+            "m",
         );
         out.metric(
             format!("max_tracking_error_after_first_segment_m.{name}"),
             eval.tracking.max_after_first_segment_m,
+            "m",
         );
         for j in &eval.joints {
             let jn = format!("j{}", j.joint + 1);
             out.metric(
                 format!("range_error_pct_min.{jn}.{name}"),
                 j.range_error_pct_min,
+                "%",
             );
             out.metric(
                 format!("range_error_pct_max.{jn}.{name}"),
                 j.range_error_pct_max,
+                "%",
             );
             out.metric(
                 format!("ff_range_error_pct_max.{jn}.{name}"),
                 j.ff_range_error_pct_max,
+                "%",
             );
         }
         out.metric(
             format!("worst_abs_range_error_pct.{name}"),
             eval.worst_abs_range_error_pct(),
+            "%",
         );
         out.metric(
             format!("weight_removal_force_rest_max_n.{name}"),
             wr.max_force_rest_n,
+            "N",
         );
         out.metric(
             format!("weight_removal_torque_rest_max_nm.{name}"),
             wr.max_torque_rest_nm,
+            "N·m",
         );
-        out.metric(format!("weight_removal_force_rms_n.{name}"), wr.rms_force_n);
+        out.metric(
+            format!("weight_removal_force_rms_n.{name}"),
+            wr.rms_force_n,
+            "N",
+        );
     }
 
     // Checks: the goals, with realistic sensors, static and online.
@@ -638,7 +664,7 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
             .get(k)
             .and_then(|v| v.as_f64())
             .unwrap_or(f64::NAN);
-        out.metric(format!("abs_{k}"), v.abs());
+        out.metric(format!("abs_{k}"), v.abs(), "%");
         out.check(&format!("abs_{k}"), "<=", goal_m);
     }
     out.check("static_com_error_m.realistic", "<=", goal_c);
