@@ -49,12 +49,13 @@ int main(int argc, char** argv) {
   int samples = argc > 2 ? std::atoi(argv[2]) : 201;
   int batch = argc > 3 ? std::atoi(argv[3]) : 500;
   // The chain as Pinocchio's URDF parser built it (written by pinocchio_bench.py): per joint
-  // "kind parent R(9, row-major) t(3) mass com(3) I(6: xx xy yy xz yz zz)", then the endpoint
-  // frame "parent R(9) t(3)".
+  // "kind parent R(9, row-major) t(3) mass com(3) I(6: xx xy yy xz yz zz) lower upper", then
+  // the endpoint frame "parent R(9) t(3)".
   std::ifstream in(argv[1]);
   pin::Model model;
   int njoints;
   in >> njoints;
+  std::vector<double> lower(njoints), upper(njoints);
   auto read_se3 = [&] {
     Eigen::Matrix3d R;
     Eigen::Vector3d t;
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
     double I[6];
     in >> mass >> com[0] >> com[1] >> com[2];
     for (double& x : I) in >> x;
+    in >> lower[j] >> upper[j];
     pin::JointIndex id;
     std::string name = "j" + std::to_string(j + 1);
     if (kind == "RZ") id = model.addJoint(parent, pin::JointModelRZ(), placement, name);
@@ -88,7 +90,7 @@ int main(int argc, char** argv) {
   // The configuration heavylift bench uses: lower + (upper - lower)(0.35 + 0.05 i).
   Eigen::VectorXd q(model.nq), v(model.nv), a(model.nv), tau(model.nv);
   for (int i = 0; i < model.nq; ++i) {
-    double lo = model.lowerPositionLimit[i], hi = model.upperPositionLimit[i];
+    double lo = lower[i], hi = upper[i];
     q[i] = lo + (hi - lo) * (0.35 + 0.05 * i);
     v[i] = 0.1 - 0.05 * i;
     a[i] = 0.3 * (i - 1.5);

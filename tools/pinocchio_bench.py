@@ -62,7 +62,8 @@ def chain_file(urdf, path):
         inertia = model.inertias[j]
         i3 = inertia.inertia
         vals = [*m.rotation.flatten(), *m.translation, inertia.mass, *inertia.lever,
-                i3[0, 0], i3[0, 1], i3[1, 1], i3[0, 2], i3[1, 2], i3[2, 2]]
+                i3[0, 0], i3[0, 1], i3[1, 1], i3[0, 2], i3[1, 2], i3[2, 2],
+                model.lowerPositionLimit[j - 1], model.upperPositionLimit[j - 1]]
         lines.append(f"{code} {model.parents[j]} " + " ".join(f"{v:.17g}" for v in vals))
     f = model.frames[model.getFrameId("endpoint")]
     p = f.placement

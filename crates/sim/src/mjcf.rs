@@ -21,7 +21,7 @@
 //!
 //! # Scenes
 //! `arm` (no environment), `flat-wing` (the wing underside 20 µm into the lug tops at
-//! [`SLOT_Q0`]) and `slotted-wing` (the slot of [`crate::bench_scenes::slot_geometry`], as three
+//! [`crate::bench_scenes::SLOT_Q0`]) and `slotted-wing` (the slot of [`crate::bench_scenes::slot_geometry`], as three
 //! boxes: the block minus the slot; the 3.18 mm rear chamfer is not modelled). Only
 //! payload–environment pairs collide (`contype`/`conaffinity`), as in the plant.
 //!
@@ -43,7 +43,7 @@ use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
 
 use crate::bench_scenes::{
     payload_in_endpoint, slot_geometry, Scene, SimulatedSecond, FREE_ARM_AMPLITUDE_RAD,
-    FREE_ARM_FREQUENCY_HZ, SLOT_Q0,
+    FREE_ARM_FREQUENCY_HZ,
 };
 use crate::payload::PrimitiveShape;
 use crate::scenes::LightPayloadParams;
@@ -387,10 +387,11 @@ pub fn to_mjcf(
         "    <numeric name=\"reference_sinusoid\" data=\"{} {FREE_ARM_AMPLITUDE_RAD:e} {FREE_ARM_FREQUENCY_HZ:e}\"/>",
         u8::from(sinusoid)
     );
+    // The reference's centre: the sinusoid's (the start pose), or the constant pressing target.
     let q0: Vec<String> = if sinusoid {
         q_start.iter().map(|v| format!("{v:.15e}")).collect()
     } else {
-        SLOT_Q0.iter().map(|v| format!("{v:.15e}")).collect()
+        ctrl.clone()
     };
     let _ = writeln!(
         out,
