@@ -80,6 +80,7 @@
 //! | [`contact_estimate::ContactEstimator`] payload weight / inertia removal, taring | `contact_estimate.rs` | 2.1.2, 2.3 |
 //! | [`watchdog::JamWatchdog`] jam and over-force watchdog | `watchdog.rs` | 1.3.5 (DiCicco) |
 //! | [`faults`] measurement validation and a latched [`faults::Fault`] | `faults.rs` | — |
+//! | [`autonomy`] time- or power-optimal transport within joint and actuator limits, played with the operator as watchdog (handle push, dead man, e-stop) | `autonomy.rs` | 5.1 |
 //!
 //! ## Conventions shared by every block
 //! - SI units (m, rad, kg, N, N·m, s). Every vector names its frame in its name or doc.
@@ -113,6 +114,7 @@
 //! - Non-finite or saturated readings give a defined zero command and a latched fault.
 
 pub mod admittance;
+pub mod autonomy;
 /// Geometry and force mapping of the two base actuators (eq. 2.5); the type lives in
 /// [`heavylift_model::actuation`] so the plant shares it without depending on the controller.
 pub use heavylift_model::actuation::base_actuators;

@@ -208,6 +208,16 @@ impl Model {
         m
     }
 
+    /// Replaces the payload in place (the last body is recombined with it): allocation-free,
+    /// so a controller may change its payload model between two samples. Equal to
+    /// `*self = self.with_payload(payload)`.
+    pub fn set_payload(&mut self, payload: Inertia) {
+        self.payload = payload;
+        if let (Some(last), Some(j)) = (self.bodies.last_mut(), self.joints.last()) {
+            *last = j.link.combined_with(&self.payload, &Pose::identity());
+        }
+    }
+
     /// Recompute the derived fields after a change of a public field.
     pub fn rebuild(&mut self) {
         self.bodies = self.joints.iter().map(|j| j.link).collect();

@@ -92,6 +92,7 @@ mod estimate;
 mod law;
 mod motion;
 mod output;
+mod payload;
 mod supervise;
 mod validate;
 
