@@ -14,6 +14,8 @@
 //!   the rotation's centrifugal, Coriolis and Euler terms on the arm and the payload).
 //! - [`environment`]: static environment solids (convex block minus convex cuts, exact signed
 //!   distance via parry3d), optional yielding mounts.
+//! - [`flexible_mode`]: the first structural mode (5-9 Hz, 2.2.1; optional, off by default):
+//!   the payload on a modal spring along a base-frame direction, coupled exactly.
 //! - [`gripper`]: how link 6 holds the payload — rigidly (merged into link 6) or through the
 //!   compliant gripper of Table 15 (the payload a separate 6-DOF body on a spring-damper,
 //!   solved implicitly with the arm).
@@ -34,6 +36,7 @@ pub mod bench_scenes;
 pub mod contact;
 pub mod environment;
 pub mod error;
+pub mod flexible_mode;
 pub mod gripper;
 pub mod mjcf;
 pub mod payload;
@@ -45,6 +48,7 @@ pub mod wrench;
 pub use contact::{ContactModel, ContactOutput, ContactParams, ContactPoint, PayloadState};
 pub use environment::{ConvexShape, Environment, SlidingMountParams, Solid};
 pub use error::{ConfigError, StepError};
+pub use flexible_mode::{FlexibleMode, FlexibleModeParams};
 pub use gripper::{Gripper, GripperParams};
 pub use payload::{PayloadGeometry, SamplingParams};
 pub use ship::{BaseMotion, ShipMotion, ShipMotionParams};

@@ -72,6 +72,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::contact::{ContactModel, ContactOutput, PayloadState};
 use crate::error::{ConfigError, StepError as ContactStepError};
+use crate::flexible_mode::{FlexibleMode, FlexibleModeParams};
 use crate::gripper::{Gripper, PayloadBody, PayloadLoads};
 use crate::ship::{BaseMotion, ShipMotion, ShipMotionParams};
 
@@ -236,6 +237,10 @@ pub struct PlantParams {
     /// Default true (serde default too).
     #[serde(default = "default_true")]
     pub base_rotation_terms: bool,
+    /// The first structural mode ([`crate::flexible_mode`]): off by default (the rigid arm
+    /// of 3.1), only with the rigid gripper. Serde default: off.
+    #[serde(default)]
+    pub flexible_mode: FlexibleModeParams,
 }
 
 fn default_true() -> bool {
@@ -286,6 +291,7 @@ impl PlantParams {
             gripper: Gripper::Rigid,
             accelerometer_offset_base_m: [0.0; 3],
             base_rotation_terms: true,
+            flexible_mode: FlexibleModeParams::default(),
             actuator_lag_s: if heavy {
                 vec![0.01, 0.01, 0.01, 0.0, 0.0, 0.0]
             } else {
@@ -441,6 +447,15 @@ impl PlantParams {
             ));
         }
         self.gripper.validate()?;
+        self.flexible_mode.validate()?;
+        if self.flexible_mode.enabled && !matches!(self.gripper, Gripper::Rigid) {
+            return Err(bad(
+                "flexible_mode",
+                "the structural mode needs the rigid gripper (the compliant gripper already \
+                 puts the payload on its own spring)"
+                    .into(),
+            ));
+        }
         Ok(())
     }
 }
@@ -471,6 +486,8 @@ pub struct Plant {
     data: Data,
     /// The payload body on the compliant gripper (None: rigid).
     body: Option<PayloadBody>,
+    /// The structural mode ([`PlantParams::flexible_mode`]; None: rigid arm).
+    flex: Option<FlexibleMode>,
     params: PlantParams,
     base: Option<BaseActuators>,
     ship: Option<ShipMotion>,
@@ -605,6 +622,7 @@ impl Plant {
             arm,
             data,
             body,
+            flex: None,
             base,
             ship,
             contact,
@@ -666,6 +684,14 @@ impl Plant {
             params,
         };
         plant.update_base_motion();
+        if plant.params.flexible_mode.enabled {
+            let g0 = plant.base_motion.apparent_gravity_base;
+            plant.flex = Some(FlexibleMode::new(
+                &plant.model,
+                &plant.params.flexible_mode,
+                &g0,
+            )?);
+        }
         let (q, qd) = (plant.q.clone(), plant.qd.clone());
         plant.set_state(q.as_slice(), qd.as_slice()).map_err(|e| {
             ConfigError::InvalidParameter {
@@ -699,6 +725,9 @@ impl Plant {
         self.qd.copy_from_slice(qd);
         if let Some(c) = &mut self.contact {
             c.reset();
+        }
+        if let Some(f) = &mut self.flex {
+            f.set_state(0.0, 0.0);
         }
         let _ = jacobians(&self.arm, &mut self.data, q);
         let (v, w) = self.payload_twist();
@@ -863,7 +892,28 @@ impl Plant {
             return b.contact_state().pose_world;
         }
         let e = self.endpoint_pose();
-        to_isometry(&e) * self.payload_in_endpoint
+        self.flex_shift() * to_isometry(&e) * self.payload_in_endpoint
+    }
+
+    /// The structural mode's state (None when [`PlantParams::flexible_mode`] is off).
+    pub fn flexible_mode(&self) -> Option<&FlexibleMode> {
+        self.flex.as_ref()
+    }
+
+    /// Sets the structural mode's displacement `u` (m) and velocity (m/s), e.g. to start a
+    /// free vibration. `false` (nothing done) without the mode or with non-finite values.
+    /// Not real-time.
+    pub fn set_flexible_mode_state(&mut self, u: f64, ud: f64) -> bool {
+        self.flex.as_mut().is_some_and(|f| f.set_state(u, ud))
+    }
+
+    /// The payload's translation by the structural mode (identity without it), base frame.
+    fn flex_shift(&self) -> Translation3<f64> {
+        Translation3::from(
+            self.flex
+                .as_ref()
+                .map_or_else(Vector3::zeros, |f| f.displacement_base()),
+        )
     }
 
     /// Energy dissipated by joint friction so far, J.
@@ -898,7 +948,8 @@ impl Plant {
             .as_ref()
             .map(|b| b.energy(&self.data, &g))
             .unwrap_or(0.0);
-        ke + pe + payload
+        let flex = self.flex.as_ref().map_or(0.0, |f| f.energy(&self.qd, &g));
+        ke + pe + payload + flex
     }
 
     /// The base's motion as the dynamics see it: the apparent gravity at the base origin and,
@@ -957,7 +1008,11 @@ impl Plant {
             }
         }
         let r_world = self.data.endpoint.rotation * self.payload_in_endpoint.translation.vector;
-        (v + w.cross(&r_world), w)
+        let v_flex = self
+            .flex
+            .as_ref()
+            .map_or_else(Vector3::zeros, |f| f.velocity_base());
+        (v + w.cross(&r_world) + v_flex, w)
     }
 
     /// Advance by one physics step of `params.physics_dt_s`.
@@ -1003,7 +1058,10 @@ impl Plant {
         // 2. environment (`base_motion` is kept at `time_s`: set in `new` and after each step)
         let g = self.base_motion.apparent_gravity_base;
         self.qfrc.fill(0.0);
-        let endpoint_point = Point3::from(self.data.endpoint.translation.vector);
+        // With the structural mode the payload, and the point its contact wrench is taken
+        // about, are displaced by u·n (rigid gripper only).
+        let shift = self.flex_shift();
+        let endpoint_point = shift * Point3::from(self.data.endpoint.translation.vector);
         let mut ext = Wrench::zero(); // on link 6, base frame, about the endpoint
         if let Some(body) = &self.body {
             // Compliant: contact acts on the payload body (wrench about its centre of mass,
@@ -1027,7 +1085,7 @@ impl Plant {
             self.payload_ang_vel_prev = w_p;
             if let Some(contact) = &mut self.contact {
                 let state = PayloadState {
-                    pose_world: endpoint * self.payload_in_endpoint,
+                    pose_world: shift * endpoint * self.payload_in_endpoint,
                     linear_velocity_world: v_p,
                     angular_velocity_world: w_p,
                 };
@@ -1102,6 +1160,18 @@ impl Plant {
                 &mut self.qfrc,
             );
             &self.m_eff
+        } else if let Some(flex) = &mut self.flex {
+            // The structural mode: Schur complement of the payload's modal coordinate.
+            self.m_eff.copy_from(&self.data.mass_matrix);
+            flex.couple(
+                &self.model,
+                &self.data,
+                &self.contact_wrench_world.force,
+                &g,
+                &mut self.m_eff,
+                &mut self.qfrc,
+            );
+            &self.m_eff
         } else {
             &self.data.mass_matrix
         };
@@ -1126,6 +1196,9 @@ impl Plant {
                 self.qd[i] = 0.0;
             }
             self.q[i] += dt * self.qd[i];
+        }
+        if let Some(flex) = &mut self.flex {
+            flex.integrate(&self.qdd, dt);
         }
         if let Some(body) = &mut self.body {
             // The contact wrench the payload received: the explicit evaluation plus the
@@ -1156,6 +1229,7 @@ impl Plant {
         self.update_base_motion();
         if self.q.iter().chain(self.qd.iter()).any(|v| !v.is_finite())
             || self.body.as_ref().is_some_and(|b| !b.is_finite())
+            || self.flex.as_ref().is_some_and(|f| !f.is_finite())
         {
             return Err(StepError::NonFinite);
         }
