@@ -9,6 +9,9 @@
 //! | [`lti`] | transfer functions, state space, composition, poles, bandwidth, Bode data |
 //! | [`joints`] | joint PID loop (A.1): analysis of a gain set and tuning to ζ and bandwidth |
 //! | [`admittance`] | 6th-order robot-sensor-payload-environment model (A.3-A.9), stable K_A |
+//! | [`sampled`] | the same loops sampled: ZOH, delay, actuator lag and torque loops, sensor filters; margins and the gains at which they go unstable |
+//! | [`arm_loop`] | the sampled admittance loop of the whole arm linearised at a contact pose (every joint, the environment's springs, the structural mode) |
+//! | [`reduction`] | a robot under joint servos reduced to one axis (mass and endpoint gains per actuator group) |
 //! | [`environment`] | environment stiffness, damping and robot mass from a force step log (App. B) |
 //! | [`plot`] | Bode plot SVG (Figures 78, 82) |
 //!
@@ -16,10 +19,13 @@
 //! are rad/s unless the name ends in `_hz`.
 
 pub mod admittance;
+pub mod arm_loop;
 pub mod environment;
 pub mod error;
 pub mod joints;
 pub mod lti;
 pub mod plot;
+pub mod reduction;
+pub mod sampled;
 
 pub use error::TuneError;

@@ -93,14 +93,36 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, TuneError> {
     }
     let mut m = a.clone();
     balance(&mut m);
-    let schur =
-        Schur::try_new(m, f64::EPSILON, 1000 * n).ok_or(TuneError::EigenNoConvergence(n))?;
-    let ev = schur.complex_eigenvalues();
-    let out: Vec<Complex<f64>> = ev.iter().copied().collect();
-    if out.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
-        return Err(TuneError::EigenNoConvergence(n));
+    // nalgebra's QR iteration can stall on matrices with large clusters of equal eigenvalues
+    // (the many exact zeros and ones of a sampled loop's delay lines and unheld directions):
+    // retry with a looser deflation threshold, then on a shifted matrix (A + σI has the
+    // eigenvalues λ + σ and other QR dynamics).
+    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(f64::MIN_POSITIVE);
+    let attempts = [
+        (f64::EPSILON, 0.0),
+        (1e-14, 0.0),
+        (1e-12, 0.0),
+        (f64::EPSILON, 0.37 * scale),
+        (1e-12, -0.61 * scale),
+    ];
+    for (eps, shift) in attempts {
+        let mut ms = m.clone();
+        for i in 0..n {
+            ms[(i, i)] += shift;
+        }
+        let Some(schur) = Schur::try_new(ms, eps, 1000 * n) else {
+            continue;
+        };
+        let out: Vec<Complex<f64>> = schur
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z - shift)
+            .collect();
+        if out.iter().all(|z| z.re.is_finite() && z.im.is_finite()) {
+            return Ok(out);
+        }
     }
-    Ok(out)
+    Err(TuneError::EigenNoConvergence(n))
 }
 
 #[cfg(test)]

@@ -13,10 +13,12 @@
 //! | `tf.rs` | [`TransferFunction`]: response, poles/zeros, series/parallel/feedback |
 //! | `ss.rs` | [`StateSpace`] (SISO): response, poles, composition, conversion to TF |
 //! | `analysis.rs` | [`bandwidth`], [`dominant_poles`], [`bode`] |
+//! | `discrete.rs` | [`zoh`], [`DiscreteSystem`], loop [`margins`] and [`critical_gain`] (continuous or sampled) |
 //!
 //! Frequencies are in rad/s unless a name says `_hz`.
 
 pub mod analysis;
+pub mod discrete;
 pub mod eig;
 pub mod poly;
 pub mod ss;
@@ -26,6 +28,7 @@ pub use analysis::{
     bandwidth, bode, dominant_poles, second_order_bandwidth, to_values, BandwidthOptions, BodeData,
     ComplexValue, DominantKind, DominantOptions, DominantPoles, FrequencyGrid,
 };
+pub use discrete::{critical_gain, margins, zoh, DiscreteSystem, MarginOptions, Margins, OpenLoop};
 pub use eig::eigenvalues;
 pub use poly::Polynomial;
 pub use ss::StateSpace;
