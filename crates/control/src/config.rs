@@ -34,6 +34,7 @@ use crate::mode::MAX_JOINTS;
 use crate::pid::PidParams;
 use crate::recorder::RecorderParams;
 use crate::refit::RefitParams;
+use crate::structural_filter::StructuralFilterParams;
 use crate::torque_loop::{RollerScrewParams, TorqueLoopParams};
 use crate::util::{check_finite, check_nonneg, check_pos, check_range};
 use crate::watchdog::JamWatchdogParams;
@@ -371,6 +372,9 @@ pub struct ControllerConfig {
     /// Contact-load feed-forward on the wrist joints in insertion mode
     /// ([`crate::contact_feedforward`]). Default off (not in the thesis; opt-in).
     pub contact_feedforward: ContactFeedForwardParams,
+    /// Notch or low-pass on the contact wrench of the admittance law against the structural
+    /// mode ([`crate::structural_filter`]). Default off (not in the thesis; opt-in).
+    pub structural_filter: StructuralFilterParams,
 }
 
 impl Default for ControllerConfig {
@@ -436,6 +440,7 @@ fn heavy_lift(pids: [PidParams; 6]) -> ControllerConfig {
         mode_switch: ModeSwitchParams::default(),
         refit: RefitParams::default(),
         contact_feedforward: ContactFeedForwardParams::default(),
+        structural_filter: StructuralFilterParams::default(),
     }
 }
 
@@ -726,6 +731,9 @@ impl ControllerConfig {
         self.contact_feedforward
             .validate()
             .map_err(|e| e.within("contact_feedforward"))?;
+        self.structural_filter
+            .validate(self.rate_hz)
+            .map_err(|e| e.within("structural_filter"))?;
         check_pos(
             "mode_switch.transfer_decay_s",
             self.mode_switch.transfer_decay_s,

@@ -131,6 +131,7 @@ pub mod mode;
 pub mod pid;
 pub mod recorder;
 pub mod refit;
+pub mod structural_filter;
 pub mod torque_loop;
 mod util;
 pub mod watchdog;

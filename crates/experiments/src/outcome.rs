@@ -28,6 +28,10 @@ pub const UNITS: &[(&str, &str)] = &[
     ("N/m", "newton per metre (stiffness)"),
     ("N·s/m", "newton second per metre (damping)"),
     (
+        "m/(s·N)",
+        "metre per second per newton (a translational admittance, 2.15)",
+    ),
+    (
         "N·m·s/rad",
         "newton metre second per radian (rotary damping)",
     ),

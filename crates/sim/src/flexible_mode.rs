@@ -92,7 +92,8 @@ impl Default for FlexibleModeParams {
 impl FlexibleModeParams {
     /// Checks every field (also when disabled, so a bad file fails at once).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let bad = |name: &'static str, reason: String| ConfigError::InvalidParameter { name, reason };
+        let bad =
+            |name: &'static str, reason: String| ConfigError::InvalidParameter { name, reason };
         if !(self.frequency_hz.is_finite() && (0.5..=100.0).contains(&self.frequency_hz)) {
             return Err(bad(
                 "flexible_mode.frequency_hz",
@@ -238,7 +239,9 @@ impl FlexibleMode {
             }
             self.b[c] = s;
         }
-        self.force = self.direction.dot(&(contact_force_base + gravity_base * self.mass))
+        self.force = self
+            .direction
+            .dot(&(contact_force_base + gravity_base * self.mass))
             - self.preload
             - self.stiffness * self.u
             - self.damping * self.ud;

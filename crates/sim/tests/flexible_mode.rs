@@ -36,7 +36,13 @@ fn plant(mode: FlexibleModeParams) -> (Model, Plant) {
         flexible_mode: mode,
         ..PlantParams::for_model(&model)
     };
-    let mut plant = Plant::new(model.clone(), params, None, payload_frame_in_endpoint(&model)).unwrap();
+    let mut plant = Plant::new(
+        model.clone(),
+        params,
+        None,
+        payload_frame_in_endpoint(&model),
+    )
+    .unwrap();
     plant.set_state(&Q_UP, &[0.0; 6]).unwrap();
     (model, plant)
 }
@@ -54,12 +60,24 @@ fn off_by_default_and_every_field_is_validated() {
             gripper: g,
             ..PlantParams::for_model(&model)
         };
-        Plant::new(model.clone(), params, None, payload_frame_in_endpoint(&model))
-            .err()
-            .map(|e| e.to_string())
+        Plant::new(
+            model.clone(),
+            params,
+            None,
+            payload_frame_in_endpoint(&model),
+        )
+        .err()
+        .map(|e| e.to_string())
     };
-    let e = build(flex(7.0, 0.02), Gripper::Compliant(GripperParams::default())).unwrap();
-    assert!(e.contains("flexible_mode") && e.contains("rigid gripper"), "{e}");
+    let e = build(
+        flex(7.0, 0.02),
+        Gripper::Compliant(GripperParams::default()),
+    )
+    .unwrap();
+    assert!(
+        e.contains("flexible_mode") && e.contains("rigid gripper"),
+        "{e}"
+    );
     let e = build(flex(0.1, 0.02), Gripper::Rigid).unwrap();
     assert!(e.contains("flexible_mode.frequency_hz"), "{e}");
     let e = build(flex(7.0, f64::NAN), Gripper::Rigid).unwrap();
@@ -134,13 +152,20 @@ fn with_the_arm_held_the_payload_rings_at_the_mode_frequency_and_damping() {
     let periods: Vec<f64> = crossings.windows(2).map(|w| w[1] - w[0]).collect();
     let period = periods.iter().sum::<f64>() / periods.len() as f64;
     let fd = f * (1.0 - zeta * zeta).sqrt();
-    assert!((1.0 / period / fd - 1.0).abs() < 1e-3, "{} Hz vs {fd}", 1.0 / period);
+    assert!(
+        (1.0 / period / fd - 1.0).abs() < 1e-3,
+        "{} Hz vs {fd}",
+        1.0 / period
+    );
     // logarithmic decrement between the first and the last positive peak
     let n = (peaks.len() - 1) as f64;
     let delta = (peaks[0] / peaks[peaks.len() - 1]).ln() / n;
     let zeta_meas = delta / (4.0 * std::f64::consts::PI.powi(2) + delta * delta).sqrt();
     assert!((zeta_meas / zeta - 1.0).abs() < 0.01, "ζ {zeta_meas}");
-    assert!(worst_sensor < 1e-6 * k * u0, "sensor error {worst_sensor} N");
+    assert!(
+        worst_sensor < 1e-6 * k * u0,
+        "sensor error {worst_sensor} N"
+    );
 }
 
 #[test]

@@ -15,7 +15,8 @@
 //! ```
 //!
 //! `M` the joint-space mass matrix with the payload, `J` the base Jacobian of the endpoint
-//! E, `K_c, B_c` the environment at E ([`crate::reduction::EndpointEnvironment`]), `M_ps`
+//! E, `K_c, B_c` the environment at E ([`EndpointEnvironment`]: springs at the contact
+//! points, [`ContactSpring`]), `M_ps`
 //! the payload's spatial inertia about E: the sensor reads contact plus inertial force, as the
 //! simulator's rigid-gripper sensor does. Gravity and its compensation cancel (the controller
 //! compensates with the plant's model); velocity products vanish at rest; joint friction is
@@ -30,14 +31,64 @@
 //! gains; the critical admittance of that channel is `K_A × critical gain` of `K_A·P`.
 
 use heavylift_model::{crba, jacobians, Data, Model};
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix3x6, Matrix6, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_non_negative, check_positive, TuneError};
 use crate::joints::PidGains;
 use crate::lti::{margins, zoh, DiscreteSystem};
-use crate::reduction::EndpointEnvironment;
 use crate::sampled::{DerivativeOn, Expr, SampledAdmittance, SampledLoopParams, TorqueLoopGains};
+
+/// The environment holding the payload, as a stiffness and a damping matrix at the endpoint
+/// (base frame, twist order `[v; ω]`, `v` the velocity of the endpoint origin): the wrench
+/// the environment exerts is `−K·δ − B·δ̇` for a small endpoint displacement `δ`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EndpointEnvironment {
+    /// Stiffness, 6×6 (N/m, N/rad, N·m/m, N·m/rad blocks).
+    pub stiffness: Matrix6<f64>,
+    /// Damping, 6×6.
+    pub damping: Matrix6<f64>,
+}
+
+/// One contact point's springs and dampers (weights applied).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactSpring {
+    /// The point relative to the endpoint, base frame, m.
+    pub position_base: Vector3<f64>,
+    /// Unit normal, base frame.
+    pub normal_base: Vector3<f64>,
+    /// Normal stiffness N/m and damping N·s/m.
+    pub normal: (f64, f64),
+    /// Tangential stiffness and damping (0 for a sliding contact).
+    pub tangential: (f64, f64),
+}
+
+impl EndpointEnvironment {
+    /// The sum of point springs: each acts on the point's velocity `v + ω × r = G [v; ω]`,
+    /// `G = [I, −[r]×]`, with `k_n n nᵀ + k_t (I − n nᵀ)` (and the dampers alike).
+    pub fn from_points(points: &[ContactSpring]) -> Self {
+        let mut k = Matrix6::zeros();
+        let mut b = Matrix6::zeros();
+        for p in points {
+            let n = p.normal_base.normalize();
+            let nn = n * n.transpose();
+            let pt = Matrix3::identity() - nn;
+            let mut g = Matrix3x6::zeros();
+            g.fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&Matrix3::identity());
+            g.fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&(-p.position_base.cross_matrix()));
+            let kp = nn * p.normal.0 + pt * p.tangential.0;
+            let bp = nn * p.normal.1 + pt * p.tangential.1;
+            k += g.transpose() * kp * g;
+            b += g.transpose() * bp * g;
+        }
+        Self {
+            stiffness: k,
+            damping: b,
+        }
+    }
+}
 
 /// One joint's servo and drive.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -162,7 +213,6 @@ impl ArmLoopParams {
         for j in &self.joints {
             crate::sampled::ActuatorGroup {
                 gains: j.gains,
-                reference_gains: None,
                 lag_s: j.lag_s,
                 torque_loop: j.torque_loop,
             }
@@ -176,7 +226,10 @@ impl ArmLoopParams {
         if let Some(s) = &self.structure {
             check_positive("structure.stiffness", s.stiffness)?;
             check_non_negative("structure.damping", s.damping)?;
-            check_positive("payload_mass (the structural mode's modal mass)", self.payload_mass)?;
+            check_positive(
+                "payload_mass (the structural mode's modal mass)",
+                self.payload_mass,
+            )?;
             let d = Vector3::from(s.direction_base);
             if !(d.iter().all(|v| v.is_finite()) && d.norm() > 1e-12) {
                 return Err(TuneError::InvalidSystem(
@@ -253,7 +306,8 @@ pub fn arm_open_loop(p: &ArmLoopParams) -> Result<DiscreteSystem, TuneError> {
     };
     let nc = 2 * m + lag_idx.iter().flatten().count();
     let mut ac = DMatrix::zeros(nc, nc);
-    ac.view_mut((0, m), (m, m)).copy_from(&DMatrix::identity(m, m));
+    ac.view_mut((0, m), (m, m))
+        .copy_from(&DMatrix::identity(m, m));
     ac.view_mut((m, 0), (m, m)).copy_from(&(-&minv * &kg));
     ac.view_mut((m, m), (m, m)).copy_from(&(-&minv * &bg));
     let mut bcm = DMatrix::zeros(nc, n);
@@ -276,11 +330,7 @@ pub fn arm_open_loop(p: &ArmLoopParams) -> Result<DiscreteSystem, TuneError> {
     let sp = &p.sampled;
     let (phi, gamma) = zoh(&ac, &bcm, sp.period_s)?;
     // sensor wrench (base frame, about E) = C_w X + D_w τ_applied
-    let mps = spatial_inertia(
-        p.payload_mass,
-        &p.payload_com_base,
-        &p.payload_inertia_base,
-    );
+    let mps = spatial_inertia(p.payload_mass, &p.payload_com_base, &p.payload_inertia_base);
     let mps = DMatrix::from_fn(6, 6, |r, c| mps[(r, c)]);
     let mg = &mps * &g * &minv;
     let mut cw = DMatrix::zeros(6, nc);
@@ -289,7 +339,7 @@ pub fn arm_open_loop(p: &ArmLoopParams) -> Result<DiscreteSystem, TuneError> {
     cw.view_mut((0, m), (6, m))
         .copy_from(&(-(&bc * &g) + &mg * &bg));
     let dw = -mg.columns(0, n).into_owned(); // 6×n on τ_applied
-    // to the endpoint frame
+                                             // to the endpoint frame
     let r0 = p.endpoint_rotation;
     let mut rt = DMatrix::zeros(6, 6);
     rt.view_mut((0, 0), (3, 3)).copy_from(&r0.transpose());
@@ -425,9 +475,7 @@ pub fn arm_open_loop(p: &ArmLoopParams) -> Result<DiscreteSystem, TuneError> {
             next[tap(0)] = cmd.clone();
         }
     }
-    for j in 0..n {
-        next[prev + j] = now[j].clone();
-    }
+    next[prev..prev + n].clone_from_slice(&now[..n]);
     for r in 0..nc {
         let mut e = Expr::zero(ns);
         for c in 0..nc {
@@ -469,4 +517,133 @@ pub fn analyze_arm_admittance(
         margins: m,
         order,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampled::{admittance_open_loop, ActuatorGroup, ContactPlant};
+
+    /// A one-joint "arm": a prismatic joint along base z carrying a point payload, pressed on
+    /// a spring-damper. The whole-arm loop must be the one-axis loop of `crate::sampled`.
+    fn one_axis(lag: f64, delay: usize) -> (ArmLoopParams, ContactPlant, ActuatorGroup) {
+        let (m_arm, m_p, k_e, b_e) = (600.0, 150.0, 5e6, 8e3);
+        let mut j = DMatrix::zeros(6, 1);
+        j[(2, 0)] = 1.0;
+        let env = EndpointEnvironment::from_points(&[ContactSpring {
+            position_base: Vector3::zeros(),
+            normal_base: Vector3::z(),
+            normal: (k_e, b_e),
+            tangential: (0.0, 0.0),
+        }]);
+        let joint = ArmJoint {
+            gains: PidGains {
+                kp: 5000.0,
+                ki: 0.0,
+                kd: 700.0,
+                knd: 1500.0,
+            },
+            lag_s: lag,
+            torque_loop: (lag > 0.0).then(TorqueLoopGains::table13),
+        };
+        let sampled = SampledLoopParams {
+            delay_samples: delay,
+            ..SampledLoopParams::default()
+        };
+        let p = ArmLoopParams {
+            mass_matrix: DMatrix::from_element(1, 1, m_arm + m_p),
+            jacobian_base: j,
+            task_rows: vec![2],
+            endpoint_rotation: Matrix3::identity(),
+            payload_mass: m_p,
+            payload_com_base: Vector3::zeros(),
+            payload_inertia_base: Matrix3::zeros(),
+            environment: env,
+            structure: None,
+            joints: vec![joint],
+            admittance_endpoint: [0.0; 6],
+            loop_axis: 2,
+            sampled,
+        };
+        // one body M on the spring; the sensor reads K x + B v + m_p a (pressing positive)
+        let m = m_arm + m_p;
+        let s = m_arm / m;
+        let plant = ContactPlant {
+            a: DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -k_e / m, -b_e / m]),
+            b: DVector::from_vec(vec![0.0, 1.0 / m]),
+            c_position: nalgebra::RowDVector::from_vec(vec![1.0, 0.0]),
+            c_velocity: nalgebra::RowDVector::from_vec(vec![0.0, 1.0]),
+            c_force: nalgebra::RowDVector::from_vec(vec![s * k_e, s * b_e]),
+            d_force: m_p / m,
+        };
+        let group = ActuatorGroup {
+            gains: joint.gains,
+            lag_s: joint.lag_s,
+            torque_loop: joint.torque_loop,
+        };
+        (p, plant, group)
+    }
+
+    #[test]
+    fn a_one_joint_arm_is_the_one_axis_loop() {
+        for (lag, delay) in [(0.0, 0), (0.01, 0), (0.0, 2)] {
+            let (arm, plant, group) = one_axis(lag, delay);
+            let la = arm_open_loop(&arm).unwrap();
+            let l1 = admittance_open_loop(&plant, &[group], &arm.sampled).unwrap();
+            for w in [0.5, 5.0, 50.0, 500.0, 3000.0] {
+                let (a, b) = (la.response(w), l1.response(w));
+                assert!(
+                    (a - b).norm() < 1e-9 * b.norm().max(1e-9),
+                    "{lag} {delay} {w}: {a} vs {b}"
+                );
+            }
+            let ka = analyze_arm_admittance(&arm, 1e-4).unwrap();
+            let m1 = margins(
+                &{
+                    let mut l = l1.clone();
+                    l.b *= 1e-4;
+                    l
+                },
+                &arm.sampled.margins,
+            )
+            .unwrap();
+            let (c1, c2) = (
+                ka.critical_admittance.unwrap(),
+                m1.critical_gain.unwrap() * 1e-4,
+            );
+            assert!((c1 / c2 - 1.0).abs() < 1e-6, "{c1} vs {c2}");
+        }
+    }
+
+    #[test]
+    fn the_structural_mode_couples_through_the_payload_mass() {
+        // Free payload (no environment), no servo: the coupled mode of an arm mass M_a on the
+        // payload spring is √(k (1/m_p + 1/M_a)) — the closed-loop poles at zero gain.
+        let (mut arm, _, _) = one_axis(0.0, 0);
+        arm.environment = EndpointEnvironment {
+            stiffness: Matrix6::zeros(),
+            damping: Matrix6::zeros(),
+        };
+        arm.joints[0].gains = PidGains::default();
+        let (m_p, k) = (150.0, 3.0e5);
+        arm.structure = Some(StructureMode {
+            direction_base: [0.0, 0.0, 1.0],
+            stiffness: k,
+            damping: 0.0,
+        });
+        let l = arm_open_loop(&arm).unwrap();
+        let ev = crate::lti::eigenvalues(&l.a).unwrap();
+        let w_max = ev
+            .iter()
+            .map(|z| (z.ln() / arm.sampled.period_s).im.abs())
+            .fold(0.0, f64::max);
+        // the arm body is M − m_p = 600 kg moving with the payload's 150 kg on the spring
+        let want = (k * (1.0 / m_p + 1.0 / 600.0)).sqrt();
+        assert!((w_max / want - 1.0).abs() < 1e-9, "{w_max} vs {want}");
+        assert!(arm_open_loop(&ArmLoopParams {
+            loop_axis: 0,
+            ..arm.clone()
+        })
+        .is_err());
+    }
 }

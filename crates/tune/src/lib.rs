@@ -11,7 +11,6 @@
 //! | [`admittance`] | 6th-order robot-sensor-payload-environment model (A.3-A.9), stable K_A |
 //! | [`sampled`] | the same loops sampled: ZOH, delay, actuator lag and torque loops, sensor filters; margins and the gains at which they go unstable |
 //! | [`arm_loop`] | the sampled admittance loop of the whole arm linearised at a contact pose (every joint, the environment's springs, the structural mode) |
-//! | [`reduction`] | a robot under joint servos reduced to one axis (mass and endpoint gains per actuator group) |
 //! | [`environment`] | environment stiffness, damping and robot mass from a force step log (App. B) |
 //! | [`plot`] | Bode plot SVG (Figures 78, 82) |
 //!
@@ -25,7 +24,6 @@ pub mod error;
 pub mod joints;
 pub mod lti;
 pub mod plot;
-pub mod reduction;
 pub mod sampled;
 
 pub use error::TuneError;

@@ -16,9 +16,7 @@
 //! v     = K_A·(r − F_m)                                (2.15: viscous admittance)
 //! x_d  += T·v                                          (q_des += q̇_des·dt, before the PID)
 //! τ_g   = K_P,g (x_d − X_R) + K_D,g v − K_ND,g V_R     (K_D on the reference, A.1; or on
-//!                                                       the error: K_D,g (v − V_R); the
-//!                                                       reference terms may carry their own
-//!                                                       gains, ActuatorGroup::reference_gains)
+//!                                                       the error: K_D,g (v − V_R))
 //! u_g   = g_ff τ_g + K_P,t e_g + I_g,  I_g += K_I,t T e_g,  e_g = τ_g − F_meas,g   (Table 13)
 //! ```
 //!
@@ -116,13 +114,9 @@ impl TorqueLoopGains {
 /// Actuators that share their dynamics, with the part of the loop gains they produce.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ActuatorGroup {
-    /// The gains this group's actuators produce (along the analysed axis: see
-    /// [`crate::reduction`]). `ki` is ignored by the admittance loop (insertion mode).
+    /// The endpoint gains this group's actuators produce along the analysed axis. `ki` is
+    /// ignored by the admittance loop (insertion mode).
     pub gains: PidGains,
-    /// The gains on the reference (`K_P` on `x_d`, `K_D` on `v`) when they differ from
-    /// those on the measured motion (a multi-joint arm commanded along one direction moves
-    /// along another: [`crate::reduction`]); None: the same as `gains`.
-    pub reference_gains: Option<PidGains>,
     /// First-order lag of the actuator force, s. Range [0, 1]. 0: ideal.
     pub lag_s: f64,
     /// The load-cell force loop, if the group has one.
@@ -134,7 +128,6 @@ impl ActuatorGroup {
     pub fn ideal(gains: PidGains) -> Self {
         Self {
             gains,
-            reference_gains: None,
             lag_s: 0.0,
             torque_loop: None,
         }
@@ -146,13 +139,6 @@ impl ActuatorGroup {
         check_non_negative("group.gains.ki", self.gains.ki)?;
         check_non_negative("group.gains.kd", self.gains.kd)?;
         check_non_negative("group.gains.knd", self.gains.knd)?;
-        if let Some(r) = &self.reference_gains {
-            if !(r.kp.is_finite() && r.kd.is_finite()) {
-                return Err(TuneError::InvalidSystem(
-                    "group.reference_gains: non-finite gain".into(),
-                ));
-            }
-        }
         check_range("group.lag_s", self.lag_s, 0.0, 1.0)?;
         if let Some(t) = &self.torque_loop {
             t.validate()?;
@@ -246,85 +232,9 @@ impl ContactPlant {
         })
     }
 
-    /// The one-axis model of the simulated arm pressing an environment ([`RigidChain`]).
-    pub fn rigid_chain(p: &RigidChain) -> Result<Self, TuneError> {
-        p.validate()?;
-        let (mr, mp) = (p.robot_mass, p.payload_mass);
-        let (ke, be) = (p.environment_stiffness, p.environment_damping);
-        match p.structure {
-            Some((k, c)) => {
-                // x = [X_R, X_P, V_R, V_P]; F_C = k (X_R − X_P) + c (V_R − V_P)
-                #[rustfmt::skip]
-                let a = DMatrix::from_row_slice(4, 4, &[
-                    0.0, 0.0, 1.0, 0.0,
-                    0.0, 0.0, 0.0, 1.0,
-                    -k / mr, k / mr, -c / mr, c / mr,
-                    k / mp, -(k + ke) / mp, c / mp, -(c + be) / mp,
-                ]);
-                Ok(Self {
-                    a,
-                    b: DVector::from_vec(vec![0.0, 0.0, 1.0 / mr, 0.0]),
-                    c_position: RowDVector::from_vec(vec![1.0, 0.0, 0.0, 0.0]),
-                    c_velocity: RowDVector::from_vec(vec![0.0, 0.0, 1.0, 0.0]),
-                    c_force: RowDVector::from_vec(vec![k, -k, c, -c]),
-                    d_force: 0.0,
-                })
-            }
-            None => {
-                // one body M = M_R + M_P on the environment; the sensor between them reads
-                // the force on the payload: F_C = M_P a + K_E X + B_E V with
-                // a = (F − K_E X − B_E V)/M.
-                let m = mr + mp;
-                let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -ke / m, -be / m]);
-                let s = mr / m;
-                Ok(Self {
-                    a,
-                    b: DVector::from_vec(vec![0.0, 1.0 / m]),
-                    c_position: RowDVector::from_vec(vec![1.0, 0.0]),
-                    c_velocity: RowDVector::from_vec(vec![0.0, 1.0]),
-                    c_force: RowDVector::from_vec(vec![s * ke, s * be]),
-                    d_force: mp / m,
-                })
-            }
-        }
-    }
-
     /// Number of states.
     pub fn order(&self) -> usize {
         self.a.nrows()
-    }
-}
-
-/// The arm of the simulator along one axis (see [`crate::reduction`]): the robot's mass on its
-/// servos, the payload held rigidly or through the structural mode, pressed on an
-/// environment spring-damper; the force sensor reads the force the payload receives from the
-/// robot.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RigidChain {
-    /// Robot mass along the axis (without the payload), kg. > 0.
-    pub robot_mass: f64,
-    /// Payload mass, kg. > 0.
-    pub payload_mass: f64,
-    /// The structural mode between robot and payload: stiffness N/m and damping N·s/m
-    /// (None: rigid).
-    pub structure: Option<(f64, f64)>,
-    /// Environment stiffness, N/m. ≥ 0.
-    pub environment_stiffness: f64,
-    /// Environment damping, N·s/m. ≥ 0.
-    pub environment_damping: f64,
-}
-
-impl RigidChain {
-    /// Checks ranges.
-    pub fn validate(&self) -> Result<(), TuneError> {
-        check_positive("robot_mass", self.robot_mass)?;
-        check_positive("payload_mass", self.payload_mass)?;
-        if let Some((k, c)) = self.structure {
-            check_positive("structure.stiffness", k)?;
-            check_non_negative("structure.damping", c)?;
-        }
-        check_non_negative("environment_stiffness", self.environment_stiffness)?;
-        check_non_negative("environment_damping", self.environment_damping)
     }
 }
 
@@ -503,12 +413,11 @@ fn build_loop(
                 .iter()
                 .map(|grp| {
                     let gn = &grp.gains;
-                    let rf = grp.reference_gains.unwrap_or(*gn);
                     let mut tau = xd_now
-                        .scale(rf.kp)
+                        .scale(gn.kp)
                         .add(&x_r, -gn.kp)
                         .add(&v_r, -gn.knd)
-                        .add(&v, rf.kd);
+                        .add(&v, gn.kd);
                     if p.derivative == DerivativeOn::Error {
                         tau = tau.add(&v_r, -gn.kd);
                     }
@@ -712,14 +621,21 @@ mod tests {
         let want = crate::lti::eigenvalues(&acl).unwrap();
         let got = crate::lti::eigenvalues(&l.closed_loop_matrix(1.0)).unwrap();
         for w in &want {
-            let dmin = got.iter().map(|z| (z - w).norm()).fold(f64::INFINITY, f64::min);
+            let dmin = got
+                .iter()
+                .map(|z| (z - w).norm())
+                .fold(f64::INFINITY, f64::min);
             assert!(dmin < 1e-9, "{w} not in {got:?}");
         }
         // and its critical gain is where Φ − f·Γ K leaves the unit circle
         let m = analyze_sampled_joint(inertia, &g, &p).unwrap();
         let kc = m.margins.critical_gain.unwrap();
-        let unstable =
-            |f: f64| crate::lti::eigenvalues(&(&phi - &gamma * &k * f)).unwrap().iter().any(|z| z.norm() >= 1.0);
+        let unstable = |f: f64| {
+            crate::lti::eigenvalues(&(&phi - &gamma * &k * f))
+                .unwrap()
+                .iter()
+                .any(|z| z.norm() >= 1.0)
+        };
         assert!(!unstable(kc * 0.999) && unstable(kc * 1.001), "{kc}");
     }
 
@@ -755,26 +671,22 @@ mod tests {
             let c = (s * s * g.kd + s * g.kp) / s;
             let cont = 1.0 / s * (c / (1.0 + xr * c)) * fc;
             let samp = l.response(w);
-            assert!((samp - cont).norm() < 2e-3 * cont.norm(), "{w}: {samp} vs {cont}");
+            assert!(
+                (samp - cont).norm() < 2e-3 * cont.norm(),
+                "{w}: {samp} vs {cont}"
+            );
         }
     }
 
     #[test]
     fn delay_and_lag_lower_the_critical_admittance() {
-        let plant = ContactPlant::rigid_chain(&RigidChain {
-            robot_mass: 700.0,
-            payload_mass: 156.0,
-            structure: Some((3.0e5, 270.0)),
-            environment_stiffness: 5.4e6,
-            environment_damping: 1e4,
-        })
-        .unwrap();
-        let g = PidGains {
-            kp: 4700.0,
-            ki: 0.0,
-            kd: 700.0,
-            knd: 1400.0,
+        // Table 15 translation with the thesis-implied inner loop; B_R in the controller
+        let m = MechanicalParams {
+            robot_damping: 0.0,
+            ..MechanicalParams::full_scale_translation()
         };
+        let plant = ContactPlant::from_mechanics(&m).unwrap();
+        let g = crate::admittance::thesis_inner_loop_full_scale(36800.0);
         let crit = |lag: f64, delay: usize| {
             let grp = ActuatorGroup {
                 lag_s: lag,
@@ -784,7 +696,7 @@ mod tests {
                 delay_samples: delay,
                 ..SampledLoopParams::default()
             };
-            analyze_sampled_admittance(&plant, &[grp], &p, 1e-4)
+            analyze_sampled_admittance(&plant, &[grp], &p, 7.2e-5)
                 .unwrap()
                 .critical_admittance
                 .unwrap()

@@ -78,12 +78,15 @@ impl Controller {
         let (n, dt) = (self.n, sample.dt);
         let (contact, handle) = (&est.contact, &est.handle);
         let mut qdv = [0.0; MAX_JOINTS];
+        // the structural filter runs every sample (primed, no transient on a mode switch);
+        // only the admittance law uses its output
+        let contact_filtered = self.structural_filter.apply(&contact.contact_sensor);
         if !sample.hold {
             match self.mode {
                 Mode::Position => self.position_motion(input, dt, &mut qdv),
                 Mode::Insertion => {
                     let user = self.config.handle_deadband.apply(&handle.contact_sensor);
-                    let env = self.config.contact_deadband.apply(&contact.contact_sensor);
+                    let env = self.config.contact_deadband.apply(&contact_filtered);
                     let adm = self.admittance.update(dt, &user, &env);
                     self.status.speed_limited |= adm.speed_scale < 1.0;
                     let wd = self.watchdog.update(

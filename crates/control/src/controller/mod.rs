@@ -84,6 +84,7 @@ use crate::mode::{Lifecycle, Mode, OperatorInput, SafeAction, Status, Telemetry,
 use crate::pid::Pid;
 use crate::recorder::Recorder;
 use crate::refit::{JointRefitJob, RefitJob, RefitOutcome, RefitTrigger};
+use crate::structural_filter::StructuralFilter;
 use crate::torque_loop::{RollerScrewParams, TorqueLoop};
 use crate::watchdog::JamWatchdog;
 use crate::ParamError;
@@ -190,6 +191,9 @@ pub struct Controller {
     watchdog: JamWatchdog,
     /// Contact-load feed-forward of insertion mode (opt-in, crate::contact_feedforward).
     contact_ff: ContactFeedForward,
+    /// Structural-mode filter on the admittance law's contact wrench (opt-in,
+    /// crate::structural_filter).
+    structural_filter: StructuralFilter,
     encoders: Vec<EncoderJumpDetector>,
     stale: StaleDetector,
     latch: FaultLatch,
@@ -370,6 +374,7 @@ impl Controller {
             handle: ContactEstimator::new(handle_params)?,
             watchdog: JamWatchdog::new(config.watchdog)?,
             contact_ff: ContactFeedForward::new(config.contact_feedforward)?,
+            structural_filter: StructuralFilter::new(config.structural_filter, nominal_dt)?,
             encoders,
             stale,
             latch: FaultLatch::new(),

@@ -115,7 +115,13 @@ impl DiscreteSystem {
     pub fn from_continuous(ss: &StateSpace, period_s: f64) -> Result<Self, TuneError> {
         let b = DMatrix::from_column_slice(ss.order(), 1, ss.b.as_slice());
         let (phi, gamma) = zoh(&ss.a, &b, period_s)?;
-        Self::new(phi, gamma.column(0).into_owned(), ss.c.clone(), ss.d, period_s)
+        Self::new(
+            phi,
+            gamma.column(0).into_owned(),
+            ss.c.clone(),
+            ss.d,
+            period_s,
+        )
     }
 
     /// Number of states.
@@ -245,8 +251,18 @@ impl MarginOptions {
             self.omega_min * (1.0 + 1e-9),
             1e9,
         )?;
-        check_range("margins.points_per_decade", self.points_per_decade, 10.0, 1e5)?;
-        check_range("margins.gain_min", self.gain_min, f64::MIN_POSITIVE, 1.0 - 1e-12)?;
+        check_range(
+            "margins.points_per_decade",
+            self.points_per_decade,
+            10.0,
+            1e5,
+        )?;
+        check_range(
+            "margins.gain_min",
+            self.gain_min,
+            f64::MIN_POSITIVE,
+            1.0 - 1e-12,
+        )?;
         check_range("margins.gain_max", self.gain_max, 1.0 + 1e-12, 1e12)?;
         check_range("margins.rel_tol", self.rel_tol, 1e-12, 1e-2)
     }
@@ -487,12 +503,21 @@ mod tests {
             let nh = n as f64 + 0.5;
             let theta_c = 2.0 * (k * t / 2.0).asin();
             let pm = 90.0 - (nh * theta_c).to_degrees();
-            assert!((m.phase_margin_deg.unwrap() - pm).abs() < 1e-6, "{n}: {m:?}");
+            assert!(
+                (m.phase_margin_deg.unwrap() - pm).abs() < 1e-6,
+                "{n}: {m:?}"
+            );
             assert!((m.gain_crossover_hz.unwrap() * TWO_PI * t - theta_c).abs() < 1e-9);
             let theta_p = std::f64::consts::FRAC_PI_2 / nh;
             let kc = 2.0 * (theta_p / 2.0).sin() / (k * t);
-            assert!((m.critical_gain.unwrap() / kc - 1.0).abs() < 1e-7, "{n}: {m:?}");
-            assert!((m.gain_margin.unwrap() / kc - 1.0).abs() < 1e-7, "{n}: {m:?}");
+            assert!(
+                (m.critical_gain.unwrap() / kc - 1.0).abs() < 1e-7,
+                "{n}: {m:?}"
+            );
+            assert!(
+                (m.gain_margin.unwrap() / kc - 1.0).abs() < 1e-7,
+                "{n}: {m:?}"
+            );
             assert!((m.phase_crossover_hz.unwrap() * TWO_PI * t - theta_p).abs() < 1e-7);
             assert!(m.stable);
         }

@@ -97,7 +97,10 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, TuneError> {
     // (the many exact zeros and ones of a sampled loop's delay lines and unheld directions):
     // retry with a looser deflation threshold, then on a shifted matrix (A + σI has the
     // eigenvalues λ + σ and other QR dynamics).
-    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(f64::MIN_POSITIVE);
+    let scale = m
+        .iter()
+        .fold(0.0f64, |a, v| a.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
     let attempts = [
         (f64::EPSILON, 0.0),
         (1e-14, 0.0),
