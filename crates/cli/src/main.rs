@@ -47,6 +47,11 @@ enum Command {
     /// Tuning analyses of thesis Appendix A/B: joint gains, stable admittance, environment
     /// identification from a force step log.
     Tune(tune_cmd::TuneArgs),
+    /// The operator station: drive the simulated arm in real time from a browser (gamepad,
+    /// keyboard, mouse force handle), tune it live, record the session.
+    Station(heavylift_station::cli::StationArgs),
+    /// Replay a station recording in the browser, with a time slider.
+    Replay(heavylift_station::cli::ReplayArgs),
 }
 
 fn main() -> ExitCode {
@@ -70,6 +75,8 @@ fn main() -> ExitCode {
         Command::Report(args) => report::run(&args),
         Command::Tune(args) => tune_cmd::run(&args),
         Command::Bench(args) => bench_cmd::run(&args),
+        Command::Station(args) => heavylift_station::cli::run_station(&args),
+        Command::Replay(args) => heavylift_station::cli::run_replay(&args),
     };
     match result {
         Ok(code) => code,

@@ -140,7 +140,7 @@ pub use config::{
     ActuationConfig, CompensationConfig, ControllerConfig, FaultConfig, GravityMode, JointBand,
     JointConfig, ModeSwitchParams,
 };
-pub use controller::{ActivateError, ConfigError, Controller};
+pub use controller::{ActivateError, ConfigError, Controller, LiveTuning};
 pub use mode::{
     Compensations, Joystick, Lifecycle, Mode, OperatorInput, Refusal, SafeAction, Status,
     Telemetry, MAX_JOINTS,

@@ -91,11 +91,14 @@ use crate::ParamError;
 
 mod estimate;
 mod law;
+mod live;
 mod motion;
 mod output;
 mod payload;
 mod supervise;
 mod validate;
+
+pub use live::LiveTuning;
 
 /// A stage braked: it latched its fault and wrote the brake command; the sample ends.
 #[derive(Debug)]

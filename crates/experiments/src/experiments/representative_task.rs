@@ -361,18 +361,18 @@ struct Recording {
 /// controller (e.g. to install an identified payload between updates).
 pub type MeasureHook<'a> = &'a mut dyn FnMut(f64, &mut Measurements, &mut Plant, &mut Controller);
 
-#[allow(clippy::too_many_arguments)]
-fn simulate(
+/// The plant at point A holding its weight and the controller active, with the switches of
+/// `run`, as every run of the task starts (the operator station drives the same rig).
+/// `plant_hook` changes the plant parameters after the run's own settings; `on_measure` sees
+/// the first reading (task time 0) before the controller activates.
+pub fn build_run(
     p: &Params,
     model: &Model,
     ctrl_model: &Model,
-    segments: &[Segment],
     run: RunCfg,
-    (sub, rec): (usize, usize),
-    progress: (f64, f64),
     plant_hook: &dyn Fn(&mut PlantParams),
     mut on_measure: Option<MeasureHook<'_>>,
-) -> Result<(Recording, Controller), RunError> {
+) -> Result<(Plant, Controller, Measurements, Commands), RunError> {
     let n = model.dof();
     let failed = |what: &str, e: &dyn std::fmt::Display| RunError::Failed(format!("{what}: {e}"));
     let mut params = PlantParams::for_model(model);
@@ -406,15 +406,39 @@ fn simulate(
     let mut controller =
         Controller::configure(ctrl_model.clone(), config).map_err(|e| failed("controller", &e))?;
     let mut m = Measurements::new(model, 3);
-    let mut cmd = Commands::new(model);
+    let cmd = Commands::new(model);
     plant.read(&mut m);
-    let t0 = m.time_s;
     if let Some(h) = on_measure.as_mut() {
         h(0.0, &mut m, &mut plant, &mut controller);
     }
     controller
         .activate(&m)
         .map_err(|e| failed("activation", &e))?;
+    Ok((plant, controller, m, cmd))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn simulate(
+    p: &Params,
+    model: &Model,
+    ctrl_model: &Model,
+    segments: &[Segment],
+    run: RunCfg,
+    (sub, rec): (usize, usize),
+    progress: (f64, f64),
+    plant_hook: &dyn Fn(&mut PlantParams),
+    mut on_measure: Option<MeasureHook<'_>>,
+) -> Result<(Recording, Controller), RunError> {
+    let failed = |what: &str, e: &dyn std::fmt::Display| RunError::Failed(format!("{what}: {e}"));
+    let (mut plant, mut controller, mut m, mut cmd) = build_run(
+        p,
+        model,
+        ctrl_model,
+        run,
+        plant_hook,
+        on_measure.as_deref_mut(),
+    )?;
+    let t0 = m.time_s;
     let tc = p.timing.control_period_s;
     let steps = (p.duration_s / tc).round() as usize;
     let mut out = Recording {
@@ -473,7 +497,7 @@ fn simulate(
 }
 
 /// The controller's model: the robot's with the configured payload errors.
-fn controller_model(p: &Params, model: &Model) -> Result<Model, ConfigError> {
+pub fn controller_model(p: &Params, model: &Model) -> Result<Model, ConfigError> {
     let mut payload: Inertia = model.payload;
     payload.mass += p.controller.payload_mass_error_kg;
     payload.com += Vector3::from(p.controller.payload_com_error_m);

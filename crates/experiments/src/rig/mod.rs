@@ -305,145 +305,250 @@ impl RunRecord {
     }
 }
 
-/// Runs one closed loop: `hand` acts on the handle; `until(sample)` returning true ends the
-/// run after that sample (a decided sweep trial). Progress is reported as
-/// `progress.0 + progress.1·fraction`.
-pub fn run(
-    spec: RigSpec,
-    hand: &mut dyn Hand,
-    until: Option<&mut dyn FnMut(&Sample) -> bool>,
-    progress: (f64, f64),
-) -> Result<RunRecord, RunError> {
-    let mut until = until;
-    let model = spec.plant_model;
-    let n = model.dof();
-    let mut plant = Plant::new(
-        model.clone(),
-        spec.plant,
-        spec.contact,
-        spec.payload_in_endpoint,
-    )
-    .map_err(|e| failed("plant", e))?;
-    plant
-        .set_state(&spec.q0, &vec![0.0; n])
-        .map_err(|e| failed("initial state", e))?;
-    let hold = plant.hold_torques();
-    plant.preset_motor_torques(hold.as_slice());
+/// A rig built and ready to step: the plant at the start configuration holding its weight,
+/// the controller configured and active, the hardware buffers. [`run`] steps it with a
+/// [`Hand`]; the operator station (`heavylift-station`) steps it one control period at a
+/// time with a person's input.
+#[derive(Debug)]
+pub struct Rig {
+    plant: Plant,
+    controller: Controller,
+    meas: Measurements,
+    cmd: Commands,
+    control_period_s: f64,
+    substeps: usize,
+    task_inv: Isometry3<f64>,
+    record_physics: bool,
+    /// The endpoint rotation (base ← endpoint) after the last step: the base-to-handle
+    /// conversion of a hand's wrench uses it.
+    r: nalgebra::Rotation3<f64>,
+    view: View,
+    status: heavylift_control::Status,
+    physics: Vec<(f64, Vector3<f64>)>,
+    max_contacts: usize,
+    /// Wall time of the last `Controller::update`, ns (real-time accounting only).
+    update_ns: u64,
+}
 
-    let load_cells = spec.controller.actuation.load_cells();
-    let mut ctrl = Controller::configure(spec.controller_model, spec.controller)
-        .map_err(|e| failed("controller", e))?;
-    let mut meas = Measurements::new(&model, load_cells);
-    let mut cmd = Commands::new(&model);
-    plant.read(&mut meas);
-    ctrl.activate(&meas)
-        .map_err(|e| failed("controller activation", e))?;
+impl Rig {
+    /// Builds the plant and the controller of `spec` (the spec's contact model moves into
+    /// the plant).
+    pub fn new(spec: RigSpec) -> Result<Self, RunError> {
+        let model = spec.plant_model;
+        let n = model.dof();
+        let mut plant = Plant::new(
+            model.clone(),
+            spec.plant,
+            spec.contact,
+            spec.payload_in_endpoint,
+        )
+        .map_err(|e| failed("plant", e))?;
+        plant
+            .set_state(&spec.q0, &vec![0.0; n])
+            .map_err(|e| failed("initial state", e))?;
+        let hold = plant.hold_torques();
+        plant.preset_motor_torques(hold.as_slice());
 
-    let samples = spec.samples;
-    let substeps = spec.substeps;
-    let dt = spec.control_period_s;
-    let task_inv = spec.task_frame.inverse();
-    let mut rec = RunRecord {
-        samples: Vec::with_capacity(samples),
-        physics: Vec::with_capacity(if spec.record_physics {
-            samples * substeps
-        } else {
-            0
-        }),
-        ..RunRecord::default()
-    };
-    let mut input = OperatorInput {
-        mode: spec.mode,
-        ..OperatorInput::default()
-    };
-    // The endpoint rotation as a matrix too: the base-to-handle conversion of a hand's wrench
-    // uses it (as the AdeptOne experiments always have).
-    let pose0 = plant.endpoint_pose();
-    let mut r = pose0.rotation;
-    let mut view = View {
-        t: plant.time_s(),
-        endpoint_world: to_isometry(&pose0),
-        payload_world: plant.payload_pose(),
-        q: joints(plant.q()),
-        qd: joints(plant.qd()),
-    };
-    for k in 0..samples {
+        let load_cells = spec.controller.actuation.load_cells();
+        let mut ctrl = Controller::configure(spec.controller_model, spec.controller)
+            .map_err(|e| failed("controller", e))?;
+        let mut meas = Measurements::new(&model, load_cells);
+        let cmd = Commands::new(&model);
+        plant.read(&mut meas);
+        ctrl.activate(&meas)
+            .map_err(|e| failed("controller activation", e))?;
+        let mut rig = Self::from_parts(
+            plant,
+            ctrl,
+            meas,
+            cmd,
+            (spec.control_period_s, spec.substeps),
+            spec.task_frame,
+        );
+        if spec.record_physics {
+            rig.record_physics = true;
+            rig.physics = Vec::with_capacity(spec.samples * spec.substeps);
+        }
+        Ok(rig)
+    }
+
+    /// A rig from a plant and an active controller built elsewhere (e.g. the free-space
+    /// representative task), stepped every `timing.0` s with `timing.1` plant steps;
+    /// `task_frame` as [`RigSpec::task_frame`].
+    pub fn from_parts(
+        mut plant: Plant,
+        controller: Controller,
+        meas: Measurements,
+        cmd: Commands,
+        timing: (f64, usize),
+        task_frame: Isometry3<f64>,
+    ) -> Self {
+        let pose0 = plant.endpoint_pose();
+        let view = View {
+            t: plant.time_s(),
+            endpoint_world: to_isometry(&pose0),
+            payload_world: plant.payload_pose(),
+            q: joints(plant.q()),
+            qd: joints(plant.qd()),
+        };
+        Self {
+            status: *controller.status(),
+            plant,
+            controller,
+            meas,
+            cmd,
+            control_period_s: timing.0,
+            substeps: timing.1,
+            task_inv: task_frame.inverse(),
+            record_physics: false,
+            r: pose0.rotation,
+            view,
+            physics: Vec::new(),
+            max_contacts: 0,
+            update_ns: 0,
+        }
+    }
+
+    /// What a hand sees at the start of the next control period.
+    pub fn view(&self) -> &View {
+        &self.view
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The plant, mutable (sensor faults, state changes between periods).
+    pub fn plant_mut(&mut self) -> &mut Plant {
+        &mut self.plant
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// The controller, mutable (deactivate, activate, live retuning between periods).
+    pub fn controller_mut(&mut self) -> &mut Controller {
+        &mut self.controller
+    }
+
+    /// Reads the plant's sensors now (e.g. to re-activate the controller between periods)
+    /// and returns the measurements.
+    pub fn read(&mut self) -> &Measurements {
+        self.plant.read(&mut self.meas);
+        &self.meas
+    }
+
+    /// The measurements of the last period.
+    pub fn measurements(&self) -> &Measurements {
+        &self.meas
+    }
+
+    /// The controller with the last measurements (activation and live retuning between
+    /// periods).
+    pub fn controller_with_measurements(&mut self) -> (&mut Controller, &Measurements) {
+        (&mut self.controller, &self.meas)
+    }
+
+    /// Wall time the last `Controller::update` took, ns (for real-time accounting; not part
+    /// of any result).
+    pub fn update_ns(&self) -> u64 {
+        self.update_ns
+    }
+
+    /// The commands of the last period.
+    pub fn commands(&self) -> &Commands {
+        &self.cmd
+    }
+
+    /// The controller's status after the last period.
+    pub fn status(&self) -> &heavylift_control::Status {
+        &self.status
+    }
+
+    /// Control period, s.
+    pub fn control_period_s(&self) -> f64 {
+        self.control_period_s
+    }
+
+    /// Largest contact count of one plant step so far.
+    pub fn max_contacts(&self) -> usize {
+        self.max_contacts
+    }
+
+    /// One control period: `hand` on the handle (converted to handle axes with the endpoint
+    /// rotation after the previous period), the sensors read, `Controller::update` with
+    /// `input`, the commands written, the plant's substeps; the sample after them.
+    /// Allocation-free (unless recording the physics-rate force).
+    pub fn step(
+        &mut self,
+        hand: HandWrench,
+        phase: usize,
+        input: &OperatorInput,
+    ) -> Result<Sample, RunError> {
+        let r = self.r;
+        let plant = &mut self.plant;
         let time = plant.time_s();
-        view.t = time;
-        let u = hand.act(&view);
-        let (user_handle, user_base) = match u.frame {
+        let (user_handle, user_base) = match hand.frame {
             HandFrame::Handle => (
                 Wrench {
-                    force: u.force,
-                    torque: u.torque,
+                    force: hand.force,
+                    torque: hand.torque,
                 },
                 Wrench {
-                    force: r * u.force,
-                    torque: r * u.torque,
+                    force: r * hand.force,
+                    torque: r * hand.torque,
                 },
             ),
             HandFrame::Base => (
                 Wrench {
-                    force: r.inverse() * u.force,
-                    torque: r.inverse() * u.torque,
+                    force: r.inverse() * hand.force,
+                    torque: r.inverse() * hand.torque,
                 },
                 Wrench {
-                    force: u.force,
-                    torque: u.torque,
+                    force: hand.force,
+                    torque: hand.torque,
                 },
             ),
         };
         plant.set_handle_wrench(user_handle);
-        plant.read(&mut meas);
-        let (tare, window_over) = match spec.tare {
-            Tare::Never => (false, true),
-            Tare::FirstSamples(m) => (k < m, k >= m),
-            Tare::Until(t_end) => (time < t_end, time >= t_end),
-        };
-        input.tare = tare;
-        let status = *ctrl.update(time, dt, &meas, &input, &mut cmd);
-        if status.taring && window_over && spec.tare != Tare::Never {
-            rec.tare_late = true;
-        }
-        if rec.fault.is_none() {
-            if let Some(f) = status.fault {
-                rec.fault = Some(format!("t = {time:.3} s: {f:?}"));
-            }
-        }
-        if rec.watchdog_event.is_none() {
-            if let Some(w) = status.watchdog {
-                rec.watchdog_event = Some(format!("t = {time:.3} s: {w:?}"));
-            }
-        }
-        if rec.mode_refused.is_none() {
-            if let Some(f) = status.mode_refused {
-                rec.mode_refused = Some(format!("t = {time:.3} s: {f:?}"));
-            }
-        }
-        rec.joint_limit_samples += status.joint_limit_active as usize;
-        rec.refused_samples += status.cartesian_refused.is_some() as usize;
-        plant.write(&cmd);
-        for _ in 0..substeps {
+        plant.read(&mut self.meas);
+        let started = std::time::Instant::now();
+        let status = *self.controller.update(
+            time,
+            self.control_period_s,
+            &self.meas,
+            input,
+            &mut self.cmd,
+        );
+        self.update_ns = started.elapsed().as_nanos() as u64;
+        self.status = status;
+        plant.write(&self.cmd);
+        for _ in 0..self.substeps {
             plant
                 .step()
                 .map_err(|e| failed(&format!("plant step at t = {:.5} s", plant.time_s()), e))?;
             if let Some(c) = plant.last_contact() {
-                rec.max_contacts = rec.max_contacts.max(c.contact_count);
-                if spec.record_physics {
-                    rec.physics.push((plant.time_s(), c.wrench_world.force));
+                self.max_contacts = self.max_contacts.max(c.contact_count);
+                if self.record_physics {
+                    self.physics.push((plant.time_s(), c.wrench_world.force));
                 }
-            } else if spec.record_physics {
-                rec.physics.push((plant.time_s(), Vector3::zeros()));
+            } else if self.record_physics {
+                self.physics.push((plant.time_s(), Vector3::zeros()));
             }
         }
         let pose = plant.endpoint_pose();
-        r = pose.rotation;
+        self.r = pose.rotation;
         let endpoint = to_isometry(&pose);
         let payload_world = plant.payload_pose();
-        view.endpoint_world = endpoint;
-        view.payload_world = payload_world;
-        view.q = joints(plant.q());
-        view.qd = joints(plant.qd());
+        // The view of the next period (it starts at the plant's time now).
+        self.view.t = plant.time_s();
+        self.view.endpoint_world = endpoint;
+        self.view.payload_world = payload_world;
+        self.view.q = joints(plant.q());
+        self.view.qd = joints(plant.qd());
         let (cf, ct, cfe, cte) = match plant.last_contact() {
             Some(c) => {
                 let w = c.wrench_in_frame(&endpoint);
@@ -476,12 +581,12 @@ pub fn run(
             }
             mount = cm.mount_state(0).map(|m| m.displacement_m).unwrap_or(0.0);
         }
-        let des = to_isometry(ctrl.desired_endpoint_pose());
-        let sample = Sample {
+        let des = to_isometry(self.controller.desired_endpoint_pose());
+        Ok(Sample {
             t: plant.time_s(),
             user_handle,
             user_base,
-            phase: hand.phase(),
+            phase,
             contact_force: cf,
             contact_torque: ct,
             contact_force_endpoint: cfe,
@@ -491,7 +596,7 @@ pub fn run(
             desired: des.translation.vector,
             desired_rotation: des.rotation,
             payload_world,
-            payload_in_task: task_inv * payload_world,
+            payload_in_task: self.task_inv * payload_world,
             contacts_per_primitive: per_prim,
             contacts_per_solid: per_solid,
             max_depth_m: depth,
@@ -499,10 +604,65 @@ pub fn run(
             watchdog: status.watchdog.is_some(),
             insertion_mode: status.mode == Mode::Insertion,
             joint_limit_active: status.joint_limit_active,
-            q: view.q,
-            q_des: joints(ctrl.q_des()),
+            q: self.view.q,
+            q_des: joints(self.controller.q_des()),
             desired_twist: status.desired_twist,
+        })
+    }
+}
+
+/// Runs one closed loop: `hand` acts on the handle; `until(sample)` returning true ends the
+/// run after that sample (a decided sweep trial). Progress is reported as
+/// `progress.0 + progress.1·fraction`.
+pub fn run(
+    spec: RigSpec,
+    hand: &mut dyn Hand,
+    until: Option<&mut dyn FnMut(&Sample) -> bool>,
+    progress: (f64, f64),
+) -> Result<RunRecord, RunError> {
+    let mut until = until;
+    let samples = spec.samples;
+    let tare_rule = spec.tare;
+    let mut input = OperatorInput {
+        mode: spec.mode,
+        ..OperatorInput::default()
+    };
+    let mut rig = Rig::new(spec)?;
+    let mut rec = RunRecord {
+        samples: Vec::with_capacity(samples),
+        ..RunRecord::default()
+    };
+    for k in 0..samples {
+        let time = rig.plant().time_s();
+        let u = hand.act(rig.view());
+        let (tare, window_over) = match tare_rule {
+            Tare::Never => (false, true),
+            Tare::FirstSamples(m) => (k < m, k >= m),
+            Tare::Until(t_end) => (time < t_end, time >= t_end),
         };
+        input.tare = tare;
+        let sample = rig.step(u, hand.phase(), &input)?;
+        let status = *rig.status();
+        if status.taring && window_over && tare_rule != Tare::Never {
+            rec.tare_late = true;
+        }
+        if rec.fault.is_none() {
+            if let Some(f) = status.fault {
+                rec.fault = Some(format!("t = {time:.3} s: {f:?}"));
+            }
+        }
+        if rec.watchdog_event.is_none() {
+            if let Some(w) = status.watchdog {
+                rec.watchdog_event = Some(format!("t = {time:.3} s: {w:?}"));
+            }
+        }
+        if rec.mode_refused.is_none() {
+            if let Some(f) = status.mode_refused {
+                rec.mode_refused = Some(format!("t = {time:.3} s: {f:?}"));
+            }
+        }
+        rec.joint_limit_samples += status.joint_limit_active as usize;
+        rec.refused_samples += status.cartesian_refused.is_some() as usize;
         rec.samples.push(sample);
         if k % 200 == 0 {
             crate::progress::report(progress.0 + progress.1 * k as f64 / samples as f64);
@@ -514,11 +674,12 @@ pub fn run(
             }
         }
     }
+    rec.max_contacts = rig.max_contacts();
+    rec.physics = std::mem::take(&mut rig.physics);
     crate::progress::report(progress.0 + progress.1);
     Ok(rec)
 }
 
-/// The first six entries of `v`, zero-padded.
 fn joints(v: &[f64]) -> [f64; 6] {
     let mut a = [0.0; 6];
     for (x, y) in a.iter_mut().zip(v) {

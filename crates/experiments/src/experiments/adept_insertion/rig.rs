@@ -282,20 +282,16 @@ pub fn lump(g: &mut PayloadGeometry, n: usize) -> Result<(), RunError> {
     Ok(())
 }
 
-/// Runs one closed loop of the contact rig: `hand` acts on the handle; progress is reported
-/// as `progress.0 + progress.1·fraction`. The controller's model carries the spec's joint-3
-/// gravity-compensation error; the sensors are tared until `timing.settle_s`.
-pub fn run(
-    spec: RigSpec,
-    hand: &mut dyn Hand,
-    progress: (f64, f64),
-) -> Result<RunRecord, RunError> {
+/// The contact rig's spec of an AdeptOne run: the plant of [`plant_params`], the controller
+/// of [`controller_config`] on [`controller_model`] (the joint-3 gravity-compensation
+/// error), insertion mode, the sensors tared until `timing.settle_s`.
+pub fn rig_spec(spec: RigSpec) -> Result<rig::RigSpec, RunError> {
     let t = spec.timing;
     let params = plant_params(&spec.model, &spec.plant, spec.seed, t.physics_dt_s);
     let config = controller_config(&spec.controller, spec.contact_gain);
     let (ctrl_model, _) =
         controller_model(&spec.model, &spec.q0, spec.controller.gravity_error_j3_n)?;
-    let rig_spec = rig::RigSpec {
+    Ok(rig::RigSpec {
         plant_model: spec.model,
         controller_model: ctrl_model,
         plant: params,
@@ -314,6 +310,15 @@ pub fn run(
             Tare::Never
         },
         record_physics: spec.record_physics,
-    };
-    rig::run(rig_spec, hand, None, progress)
+    })
+}
+
+/// Runs one closed loop of the contact rig ([`rig_spec`]): `hand` acts on the handle;
+/// progress is reported as `progress.0 + progress.1·fraction`.
+pub fn run(
+    spec: RigSpec,
+    hand: &mut dyn Hand,
+    progress: (f64, f64),
+) -> Result<RunRecord, RunError> {
+    rig::run(rig_spec(spec)?, hand, None, progress)
 }

@@ -914,7 +914,13 @@ impl InsertionTrials {
 
     /// The start of trial `k` (seeded by `seed`): `base` jittered, `along` clamped to
     /// `[−rear_z_tolerance, 0]` and the height to at least 1 mm.
-    fn start(&self, base: &InsertionStart, seed: u64, k: usize, rear_z_tol: f64) -> InsertionStart {
+    pub fn start(
+        &self,
+        base: &InsertionStart,
+        seed: u64,
+        k: usize,
+        rear_z_tol: f64,
+    ) -> InsertionStart {
         let mut rng = SplitMix(seed ^ 0x7A0_1D65_0000_0000 ^ (k as u64).wrapping_mul(0x9E37));
         InsertionStart {
             rear_lug_offset_m: base.rear_lug_offset_m + self.rear_offset_jitter_m * rng.symmetric(),
@@ -1182,13 +1188,34 @@ struct InsertionRun {
     lumped: usize,
 }
 
-fn insert_once(
+/// The scene of one AdeptOne two-lug insertion: the rig (robot, start pose, contact with
+/// the rail), the rail's mating frame, the lug tips and the yaw at which the payload is
+/// aligned with the rail.
+pub struct InsertionScene {
+    /// The rig of the run.
+    pub spec: super::rig::RigSpec,
+    /// World ← rail mating frame (+y down into the pockets, z along the rail).
+    pub mating: Isometry3<f64>,
+    /// Lug tip centres (front, rear), payload frame.
+    pub tips: [Point3<f64>; 2],
+    /// The endpoint yaw at which the payload is aligned with the rail, rad.
+    pub aligned_yaw: f64,
+    /// The start's yaw against the rail, rad.
+    pub yaw0: f64,
+    /// Sample points lumped into the contact stiffness.
+    pub lumped: usize,
+    /// The robot with the payload.
+    pub model: heavylift_model::Model,
+}
+
+/// Builds the scene of `p` with the plant options and controller settings given (the
+/// experiment runs it with friction and without; the operator station steps it live).
+pub fn insertion_scene(
     p: &InsertionParams,
     base: &heavylift_model::Model,
     plant: PlantOptions,
     controller: ControllerParams,
-    progress: (f64, f64),
-) -> Result<InsertionRun, RunError> {
+) -> Result<InsertionScene, RunError> {
     let extra = p.rear_lug_extra_m;
     let mut geometry = lug_geometry_stepped(&p.two_lug, extra)?;
     let rig = side_contact_rig(base, &p.payload, &p.placement, &mut geometry)?;
@@ -1208,31 +1235,50 @@ fn insert_once(
     // The payload is aligned with the rail at the start yaw turned back by yaw0: the mating
     // y axis is base −z, so the payload's rotation by yaw0 about it is −yaw0 about base z.
     let aligned_yaw = p.placement.yaw_start_rad + yaw0;
-    let mut script = InsertionScript::new(
-        p.steps.clone(),
-        p.stall,
-        mating.rotation,
-        aligned_yaw,
-        p.timing.settle_s,
-    );
     let settings = RunSettings {
         plant,
         controller,
         ..p.settings()
     };
+    Ok(InsertionScene {
+        spec: rig.spec(contact, settings, false),
+        mating,
+        tips: lug_tips(&p.two_lug, extra),
+        aligned_yaw,
+        yaw0,
+        lumped: rig.lumped_points,
+        model: rig.model,
+    })
+}
+
+fn insert_once(
+    p: &InsertionParams,
+    base: &heavylift_model::Model,
+    plant: PlantOptions,
+    controller: ControllerParams,
+    progress: (f64, f64),
+) -> Result<InsertionRun, RunError> {
+    let scene = insertion_scene(p, base, plant, controller)?;
+    let mut script = InsertionScript::new(
+        p.steps.clone(),
+        p.stall,
+        scene.mating.rotation,
+        scene.aligned_yaw,
+        p.timing.settle_s,
+    );
     let mut hand = ScriptHand {
-        data: heavylift_model::Data::new(&rig.model),
-        model: &rig.model,
+        data: heavylift_model::Data::new(&scene.model),
+        model: &scene.model,
         script: &mut script,
     };
-    let rec = run(rig.spec(contact, settings, false), &mut hand, progress)?;
+    let rec = run(scene.spec, &mut hand, progress)?;
     Ok(InsertionRun {
         rec,
         starts: script.starts,
-        mating,
-        tips: lug_tips(&p.two_lug, extra),
-        yaw0,
-        lumped: rig.lumped_points,
+        mating: scene.mating,
+        tips: scene.tips,
+        yaw0: scene.yaw0,
+        lumped: scene.lumped,
     })
 }
 
@@ -1252,28 +1298,44 @@ fn lug_states(r: &InsertionRun, x: &Sample) -> [LugState; 2] {
 /// Whether the run ended inserted (by geometry), and the insertion time (from the user's
 /// first push to the start of the final inserted stretch; NaN if not inserted).
 fn insertion_outcome(r: &InsertionRun, p: &InsertionParams) -> (bool, f64) {
-    let rec = &r.rec;
     let m_inv = r.mating.inverse();
-    let sc = p.success;
-    let half_clear = 0.5 * p.two_lug.x_clearance_m;
-    // A lug is in its pocket when its centre line is within the clearance and its tip is
-    // below the rail surface by at least half the pocket depth; the payload is down when the
-    // (longer) rear lug is at its pocket's bottom.
-    let lug_in = |l: &LugState| {
-        l.depth >= 0.5 * p.two_lug.pocket_depth_m
-            && l.across.abs() <= half_clear + sc.lateral_tolerance_m
-    };
-    let down = |l: &[LugState; 2]| l[1].depth >= p.two_lug.pocket_depth_m - sc.depth_tolerance_m;
-    let forward = |x: &Sample| (m_inv * x.payload_world).translation.vector.z;
-    let inserted_at = |x: &Sample| {
-        let l = lug_states(r, x);
-        lug_in(&l[0]) && lug_in(&l[1]) && down(&l) && forward(x) >= -sc.forward_tolerance_m
-    };
-    let inserted_since = holds_from(rec, inserted_at);
+    let inserted_since = holds_from(&r.rec, |x| {
+        inserted_at(p, &m_inv, &r.tips, &x.payload_world)
+    });
     let t_ins = inserted_since
         .map(|t| t - p.timing.settle_s)
         .unwrap_or(f64::NAN);
     (inserted_since.is_some(), t_ins)
+}
+
+/// The experiment's insertion test at one instant: both lugs in their pockets (centre line
+/// within the half clearance plus `success.lateral_tolerance_m`, tip below the rail surface
+/// by at least half the pocket depth), the (longer) rear lug at its pocket's bottom (within
+/// `success.depth_tolerance_m`) and the payload fully forward (within
+/// `success.forward_tolerance_m`). `mating_inv` is the rail frame's inverse, `tips` the lug
+/// tips in the payload frame, `payload_world` the payload pose.
+pub fn inserted_at(
+    p: &InsertionParams,
+    mating_inv: &Isometry3<f64>,
+    tips: &[Point3<f64>; 2],
+    payload_world: &Isometry3<f64>,
+) -> bool {
+    let sc = p.success;
+    let half_clear = 0.5 * p.two_lug.x_clearance_m;
+    let pm = mating_inv * payload_world;
+    let l = tips.map(|t| {
+        let v = pm * t;
+        LugState {
+            depth: v.y,
+            across: v.x,
+        }
+    });
+    let lug_in = |l: &LugState| {
+        l.depth >= 0.5 * p.two_lug.pocket_depth_m
+            && l.across.abs() <= half_clear + sc.lateral_tolerance_m
+    };
+    let down = l[1].depth >= p.two_lug.pocket_depth_m - sc.depth_tolerance_m;
+    lug_in(&l[0]) && lug_in(&l[1]) && down && pm.translation.vector.z >= -sc.forward_tolerance_m
 }
 
 /// The largest contact force of a run, N.

@@ -210,7 +210,8 @@ impl ForceImpactParams {
         Ok(())
     }
 
-    fn scene(&self, friction: FrictionParams) -> SceneParams<'_> {
+    /// The scene of one run with `friction` (the operator station steps the same scene).
+    pub fn scene(&self, friction: FrictionParams) -> SceneParams<'_> {
         SceneParams {
             robot: &self.robot,
             seed: self.seed,

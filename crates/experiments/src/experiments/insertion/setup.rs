@@ -146,7 +146,10 @@ pub fn build_geometry(p: &SceneParams<'_>, model: &Model) -> Result<SceneGeometr
     })
 }
 
-fn controller_config(p: &SceneParams<'_>, model: &Model) -> Result<ControllerConfig, RunError> {
+/// The controller configuration of a scene: the robot's built-in one with the scene's
+/// admittance, dead bands and friction split (the operator station maps live changes
+/// through it too).
+pub fn controller_config(p: &SceneParams<'_>, model: &Model) -> Result<ControllerConfig, RunError> {
     let mut c = ControllerConfig::for_robot(&model.name).ok_or_else(|| {
         invalid(
             "robot",

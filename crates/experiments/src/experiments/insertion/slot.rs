@@ -378,7 +378,8 @@ impl SlotParams {
         Ok(())
     }
 
-    fn scene<'a>(&'a self, pose: &'a PoseParams) -> SceneParams<'a> {
+    /// The scene of a run from the start `pose` (the operator station steps the same scene).
+    pub fn scene<'a>(&'a self, pose: &'a PoseParams) -> SceneParams<'a> {
         SceneParams {
             robot: &self.robot,
             seed: self.seed,
