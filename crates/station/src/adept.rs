@@ -1,7 +1,7 @@
 //! The AdeptOne two-lug insertion (`adept-two-lug-insertion`, thesis 4.4.5.1) as a station
-//! scenario: the experiment's scene ([`two_lug::insertion_scene`]) and rig
-//! ([`rig::build`]) without its scripted user, and its insertion test
-//! ([`two_lug::inserted_at`]) as the success criterion.
+//! scenario: the experiment's scene ([`two_lug::insertion_scene`]) and contact rig
+//! ([`rig::rig_spec`], [`heavylift_experiments::rig::Rig`]) without its scripted user, and
+//! its insertion test ([`two_lug::inserted_at`]) as the success criterion.
 
 use heavylift_experiments::experiments::adept_insertion::{rig, scene, two_lug};
 use heavylift_experiments::ExperimentConfig;

@@ -290,3 +290,86 @@ fn aligned_insertion_success_matches_the_experiment() {
         "station {got} s, experiment {expected} s"
     );
 }
+
+/// The representative task's scripted joystick through the station: every waypoint A-F is
+/// reached, within the experiment's 2.5 cm goal of tracking error (the compensated run).
+#[test]
+fn the_representative_task_script_reaches_every_waypoint() {
+    use heavylift_experiments::experiments::representative_task::Params;
+    let entry = heavylift_experiments::find("representative-task").unwrap();
+    let cfg = ExperimentConfig::parse(entry.name, entry.toml).unwrap();
+    let p: Params = cfg.typed().unwrap();
+    let model = heavylift_model::builtin(&p.robot).unwrap();
+    let (_, _, segments) = p.validate(&model).unwrap();
+    let mut s = session(ScenarioName::FreeTransport);
+    assert_eq!(s.scenario_status().reached, 1, "A is the start");
+    let dt = s.control_period_s();
+    for _ in 0..(54.5 / dt) as usize {
+        let t = s.time_s();
+        let j = segments.iter().find_map(|g| g.command(t));
+        let joystick = match j {
+            Some(heavylift_control::Joystick::Cartesian(v)) => JoystickInput::TwistBase(v),
+            Some(heavylift_control::Joystick::Joint(v)) => JoystickInput::JointRates(v.to_vec()),
+            _ => JoystickInput::TwistBase([0.0; 6]),
+        };
+        s.input(
+            &InputRequest {
+                joystick: Some(joystick),
+                hold_s: Some(60.0),
+                ..InputRequest::default()
+            },
+            0.0,
+        );
+        s.step(0.0).unwrap();
+    }
+    let st = s.scenario_status();
+    assert!(st.success, "{}", st.score);
+    assert_eq!(st.reached, 6);
+    assert!(
+        st.max_tracking_error_m > 1e-4 && st.max_tracking_error_m < 0.025,
+        "{}",
+        st.max_tracking_error_m
+    );
+}
+
+/// The AdeptOne scenario builds the experiment's rail and two-lug payload, starts above the
+/// rail, and a small downward push brings the lugs onto it.
+#[test]
+fn the_adept_two_lug_scenario_starts_free_and_a_push_lands_on_the_rail() {
+    let mut s = session(ScenarioName::AdeptTwoLug);
+    let scene = s.scene().clone();
+    assert_eq!(scene.robot, "adept-one");
+    assert_eq!(scene.payload.len(), 2, "two lugs");
+    assert!(
+        !scene.environment.is_empty() && !scene.environment[0].cuts.is_empty(),
+        "rail with pockets"
+    );
+    // The tare runs until the experiment's settle time; then press down 3 N (base frame).
+    steps(&mut s, 600);
+    assert!(s.plant().last_contact().map_or(0, |c| c.contact_count) == 0);
+    let down = InputRequest {
+        handle: Some(HandleInput {
+            force_n: [0.0, 0.0, -3.0],
+            torque_nm: [0.0; 3],
+            frame: WrenchFrame::Base,
+        }),
+        hold_s: Some(60.0),
+        ..InputRequest::default()
+    };
+    s.input(&down, 0.0);
+    let mut touched = false;
+    for _ in 0..3000 {
+        s.step(0.0).unwrap();
+        if s.plant().last_contact().map_or(0, |c| c.contact_count) > 0 {
+            touched = true;
+            break;
+        }
+    }
+    assert!(
+        touched,
+        "no contact after 3 s: {}",
+        s.scenario_status().score
+    );
+    assert!(s.status().fault.is_none(), "{:?}", s.status().fault);
+    assert!(!s.scenario_status().success);
+}
