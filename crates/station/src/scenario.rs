@@ -548,15 +548,14 @@ fn build_transport(spec: &ScenarioSpec, config: ExperimentConfig) -> Result<Rig,
     let ctrl_model = representative_task::controller_model(&p, &model)?;
     // The compensated run: friction in the plant, force loops and observers on (the
     // operator can switch the compensations live).
-    let (plant, controller, meas, cmd) =
-        representative_task::build_run(
-            &p,
-            &model,
-            &ctrl_model,
-            p.runs.compensated,
-            &|pp| pp.gripper = gripper,
-            None,
-        )?;
+    let (plant, controller, meas, cmd) = representative_task::build_run(
+        &p,
+        &model,
+        &ctrl_model,
+        p.runs.compensated,
+        &|pp| pp.gripper = gripper,
+        None,
+    )?;
     let wps = waypoints(&p, &model)?;
     let goal = p.metric.goal_m;
     let mut scene = scene_info(

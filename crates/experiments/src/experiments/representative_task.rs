@@ -359,7 +359,10 @@ struct Recording {
 /// Called after every plant reading, before the controller's update: the task time (s), the
 /// measurements (which it may alter, e.g. a sensor bias), the plant (ground truth) and the
 /// controller (e.g. to install an identified payload between updates).
-pub type MeasureHook<'a> = &'a mut dyn FnMut(f64, &mut Measurements, &mut Plant, &mut Controller);
+pub type MeasureHook<'a> = &'a mut MeasureFn<'a>;
+
+/// The callable behind a [`MeasureHook`].
+pub type MeasureFn<'a> = dyn FnMut(f64, &mut Measurements, &mut Plant, &mut Controller) + 'a;
 
 /// The plant at point A holding its weight and the controller active, with the switches of
 /// `run`, as every run of the task starts (the operator station drives the same rig).
@@ -371,7 +374,7 @@ pub fn build_run(
     ctrl_model: &Model,
     run: RunCfg,
     plant_hook: &dyn Fn(&mut PlantParams),
-    mut on_measure: Option<MeasureHook<'_>>,
+    mut on_measure: Option<&mut MeasureFn<'_>>,
 ) -> Result<(Plant, Controller, Measurements, Commands), RunError> {
     let n = model.dof();
     let failed = |what: &str, e: &dyn std::fmt::Display| RunError::Failed(format!("{what}: {e}"));
