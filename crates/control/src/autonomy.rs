@@ -72,8 +72,9 @@ pub struct TransportLimits {
     /// Default 0.8 (the rest for the feedback's corrections).
     pub velocity_fraction: f64,
     /// Joint acceleration limits, rad/s² (m/s² for a prismatic joint), joint order. Each > 0.
-    /// Default (0.1, 0.1, 0.1, 0.3, 0.3, 0.3): chosen (the thesis gives none) so that Table
-    /// 11's joint loops track within a few millimetres at the payload.
+    /// Default (0.1, 0.1, 0.1, 0.3, 0.3, 0.3): chosen (the thesis gives none) by the order of
+    /// what Table 11's loops follow; joint 6's static friction still makes it lag at the
+    /// start of a move (`autonomous-transport` measures it).
     pub acceleration: [f64; MAX_JOINTS],
     /// Fraction of each actuator's rating the plan may load it to. Range (0, 1]. Default 0.6
     /// (the rest for friction, which the plan does not model, and the feedback).
@@ -1024,7 +1025,7 @@ mod tests {
         builtin("heavy-lift-light").unwrap()
     }
 
-    const START: [f64; 6] = [0.0, -1.047, 1.05, 1.047, 0.5236, 0.0];
+    const START: [f64; 6] = [0.0, -1.047, 1.05, 1.047, std::f64::consts::FRAC_PI_6, 0.0];
     const GOAL: [f64; 6] = [0.3, -0.9, 1.1, 1.2, 0.35, 3.1];
 
     #[test]

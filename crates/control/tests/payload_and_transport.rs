@@ -44,7 +44,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 const DT: f64 = 1e-3;
-const Q_A: [f64; 6] = [0.0, -1.047, 1.05, 1.047, 0.5236, 0.0];
+const Q_A: [f64; 6] = [0.0, -1.047, 1.05, 1.047, std::f64::consts::FRAC_PI_6, 0.0];
 
 /// The light payload 10 % heavier, its centre of mass 4 cm off.
 fn true_payload(nominal: &Inertia) -> Inertia {

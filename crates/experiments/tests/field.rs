@@ -60,3 +60,38 @@ fn disturbance_study_runs_its_grid() {
     let grid = o.series.iter().find(|s| s.name == "grid").unwrap();
     assert_eq!(grid.rows.len(), 2);
 }
+
+#[test]
+fn autonomous_transport_moves_stops_and_hands_back() {
+    // The lift A → B (5 s of the task) as the leg: short, and no joint-6 crossover.
+    let (_, o) = run_experiment(
+        "autonomous-transport",
+        &["leg.from_s=0".to_string(), "leg.to_s=5".into()],
+    )
+    .unwrap();
+    assert!(o.unit_problems().is_empty(), "{:?}", o.unit_problems());
+    assert_eq!(num(&o, "manual_time_s"), 5.0);
+    for r in ["time", "power"] {
+        assert_eq!(
+            o.metrics.get(&format!("done.{r}")),
+            Some(&MetricValue::Bool(true))
+        );
+        assert!(num(&o, &format!("autonomous_time_s.{r}")) < 5.0);
+        assert!(num(&o, &format!("peak_speed_fraction_max.{r}")) <= 1.0);
+        assert!(num(&o, &format!("peak_effort_fraction_max.{r}")) <= 1.0);
+        assert!(num(&o, &format!("max_tracking_error_m.{r}")) <= 0.025);
+        assert!(num(&o, &format!("final_error_m.{r}")) <= 0.01);
+    }
+    for s in ["push", "deadman", "estop"] {
+        assert_eq!(
+            o.metrics.get(&format!("stopped_by_reason.{s}")),
+            Some(&MetricValue::Bool(true)),
+            "{s}"
+        );
+        let d = num(&o, &format!("stop_distance_m.{s}"));
+        let pr = num(&o, &format!("predicted_stop_distance_m.{s}"));
+        assert!(d > 0.0 && d <= pr + 0.02, "{s}: {d} vs {pr}");
+        let h = num(&o, &format!("handback_ratio.{s}"));
+        assert!((h - 1.0).abs() < 0.05, "{s}: {h}");
+    }
+}

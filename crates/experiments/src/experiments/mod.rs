@@ -36,4 +36,5 @@ pub static ALL: &[ExperimentEntry] = &[
     adept_insertion::TWO_LUG_INSERTION,
     field::payload_identification::ENTRY,
     field::disturbance_study::ENTRY,
+    field::autonomous_transport::ENTRY,
 ];

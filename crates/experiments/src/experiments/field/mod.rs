@@ -13,6 +13,7 @@
 //! between the plant's `read` and the controller's `update` ([`SensorErrors::apply_bias`]);
 //! noise and quantisation are the plant's own ([`SensorErrors::apply_plant`]).
 
+pub mod autonomous_transport;
 pub mod disturbance_study;
 pub mod payload_identification;
 
