@@ -255,7 +255,8 @@ pub struct FrictionObserver {
     pending: f64,
     /// Which side `pending` belongs to (0 = +, 1 = −).
     pending_side: usize,
-    qd_prev: Option<f64>,
+    /// The previous sample's velocity and its `|q̇|^μ` (`None` after a reset or resume).
+    qd_prev: Option<(f64, f64)>,
     frozen: bool,
     filtered: f64,
 }
@@ -373,19 +374,20 @@ impl FrictionObserver {
             };
         }
         let jk = input.inertia * p.k;
-        let pow_mu = |x: f64| x.abs().powf(p.mu);
+        // |v|^μ, kept for the next sample's Δ(|v|^μ).
+        let pow_v = v.abs().powf(p.mu);
 
         // 1. Advance the estimate: Δâ = Δz − J·k·Δ(|v|^μ) (see the module doc).
         if !self.frozen {
-            if let Some(v_prev) = self.qd_prev {
+            if let Some((v_prev, pow_prev)) = self.qd_prev {
                 let (sp, sn) = (self.index(v_prev), self.index(v));
                 if sp != sn {
                     // Two-sided, sign change: the previous side's |v|^μ went to 0, the new
                     // side's rose from 0.
-                    self.estimate[sp] += jk * pow_mu(v_prev);
-                    self.estimate[sn] -= jk * pow_mu(v);
+                    self.estimate[sp] += jk * pow_prev;
+                    self.estimate[sn] -= jk * pow_v;
                 } else {
-                    self.estimate[sn] -= jk * (pow_mu(v) - pow_mu(v_prev));
+                    self.estimate[sn] -= jk * (pow_v - pow_prev);
                 }
             }
             self.estimate[self.pending_side] += self.pending;
@@ -397,7 +399,7 @@ impl FrictionObserver {
             }
         }
         self.pending = 0.0;
-        self.qd_prev = Some(v);
+        self.qd_prev = Some((v, pow_v));
 
         // 2. Compensation from the current estimates.
         let raw = match p.law {
@@ -435,7 +437,13 @@ impl FrictionObserver {
             } else {
                 v.abs()
             };
-            let rate = p.k * p.mu * speed.powf(p.mu - 1.0);
+            // `speed^(μ−1)`; μ = 2 (Table 14) needs no power (x¹ is x exactly).
+            let power = if p.mu == 2.0 {
+                speed
+            } else {
+                speed.powf(p.mu - 1.0)
+            };
+            let rate = p.k * p.mu * power;
             let gain = (dt * rate).min(1.0);
             let bracket = input.tau_other_nm + tau - self.estimate[side] * s;
             let step = gain * s * bracket;

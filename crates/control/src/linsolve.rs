@@ -24,12 +24,23 @@ impl SmallSystem {
     /// Returns `false` — leaving `b` unspecified — when `n` is 0 or above 6, an entry is
     /// not finite, or a pivot is at most `rel_tol` times the largest |entry| of `A`.
     pub fn solve(&mut self, n: usize, rel_tol: f64) -> bool {
-        if n == 0 || n > MAX_JOINTS {
-            return false;
+        // One copy of the elimination per size, so the compiler unrolls each.
+        match n {
+            1 => self.solve_n::<1>(rel_tol),
+            2 => self.solve_n::<2>(rel_tol),
+            3 => self.solve_n::<3>(rel_tol),
+            4 => self.solve_n::<4>(rel_tol),
+            5 => self.solve_n::<5>(rel_tol),
+            6 => self.solve_n::<6>(rel_tol),
+            _ => false,
         }
+    }
+
+    #[inline(always)]
+    fn solve_n<const N: usize>(&mut self, rel_tol: f64) -> bool {
         let mut scale: f64 = 0.0;
-        for r in 0..n {
-            for c in 0..n {
+        for r in 0..N {
+            for c in 0..N {
                 let v = self.a[r][c];
                 if !v.is_finite() {
                     return false;
@@ -44,10 +55,10 @@ impl SmallSystem {
             return false;
         }
         let tol = rel_tol * scale;
-        for k in 0..n {
+        for k in 0..N {
             let mut p = k;
             let mut best = self.a[k][k].abs();
-            for r in (k + 1)..n {
+            for r in (k + 1)..N {
                 let v = self.a[r][k].abs();
                 if v > best {
                     best = v;
@@ -62,24 +73,24 @@ impl SmallSystem {
                 self.b.swap(p, k);
             }
             let pivot = self.a[k][k];
-            for r in (k + 1)..n {
+            for r in (k + 1)..N {
                 let f = self.a[r][k] / pivot;
                 if f != 0.0 {
-                    for c in k..n {
+                    for c in k..N {
                         self.a[r][c] -= f * self.a[k][c];
                     }
                     self.b[r] -= f * self.b[k];
                 }
             }
         }
-        for k in (0..n).rev() {
+        for k in (0..N).rev() {
             let mut s = self.b[k];
-            for c in (k + 1)..n {
+            for c in (k + 1)..N {
                 s -= self.a[k][c] * self.b[c];
             }
             self.b[k] = s / self.a[k][k];
         }
-        self.b[..n].iter().all(|x| x.is_finite())
+        self.b[..N].iter().all(|x| x.is_finite())
     }
 }
 

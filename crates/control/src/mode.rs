@@ -207,6 +207,8 @@ pub struct Telemetry {
     /// Observer friction-magnitude estimate for the current direction, N·m (0 where no
     /// observer).
     pub observer_estimate: [f64; MAX_JOINTS],
-    /// Effective joint inertia used by the observers (CRBA of the controller model), kg·m².
+    /// Effective joint inertia used by the observers (the mass-matrix diagonal of the
+    /// controller model), kg·m² (kg prismatic), for the joints from the first one with an
+    /// observer out; 0 for the joints before it.
     pub effective_inertia: [f64; MAX_JOINTS],
 }

@@ -62,8 +62,6 @@ pub struct Data {
     pub(crate) subspace_v: Vec<Vector3<f64>>,
     /// Cholesky factor scratch, n × n.
     pub(crate) chol: DMatrix<f64>,
-    /// Task Jacobian scratch (scaled), n × n.
-    pub(crate) task: DMatrix<f64>,
 }
 
 impl Data {
@@ -94,7 +92,6 @@ impl Data {
             subspace_w: vec![Vector3::zeros(); n],
             subspace_v: vec![Vector3::zeros(); n],
             chol: DMatrix::zeros(n, n),
-            task: DMatrix::zeros(n, n),
         }
     }
 }

@@ -20,6 +20,24 @@ use crate::{forward_kinematics, Data, DimensionError, JointKind, Model};
 /// ```
 pub fn jacobians(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DimensionError> {
     forward_kinematics(model, data, q)?;
+    jacobian_columns(model, data);
+    Ok(())
+}
+
+/// [`jacobians`] with the kinematics already in `data` ([`forward_kinematics`] at the same
+/// `q`): the same Jacobians bit for bit. Allocation-free. Errors only when `data` was built
+/// for another model.
+pub fn jacobians_after_fk(model: &Model, data: &mut Data) -> Result<(), DimensionError> {
+    DimensionError::check(
+        "data (built for another model)",
+        data.frames.len(),
+        model.dof() + 1,
+    )?;
+    jacobian_columns(model, data);
+    Ok(())
+}
+
+fn jacobian_columns(model: &Model, data: &mut Data) {
     let p_e = data.endpoint.translation.vector;
     let r_e = *data.endpoint.rotation.matrix();
     for (i, joint) in model.joints.iter().enumerate() {
@@ -40,7 +58,6 @@ pub fn jacobians(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), Dimens
             data.jacobian_endpoint[(k + 3, i)] = we[k];
         }
     }
-    Ok(())
 }
 
 /// The singularity measure: `|det(J_task)|` of the base Jacobian restricted to the model's
@@ -49,13 +66,18 @@ pub fn jacobians(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), Dimens
 /// 180°; AdeptOne: joint 2 straight). Reads `data.jacobian_base` (call [`jacobians`] first).
 /// Allocation-free.
 pub fn singularity_measure(model: &Model, data: &mut Data) -> f64 {
+    use crate::linalg::{determinant_small, SMALL};
     let n = model.dof();
+    if n > SMALL {
+        return 0.0;
+    }
     let l = model.characteristic_length.max(f64::MIN_POSITIVE);
+    let mut task = [[0.0; SMALL]; SMALL];
     for (r, &row) in model.task_rows().iter().enumerate().take(n) {
         let scale = if row < 3 { 1.0 / l } else { 1.0 };
         for c in 0..n {
-            data.task[(r, c)] = data.jacobian_base[(row, c)] * scale;
+            task[r][c] = data.jacobian_base[(row, c)] * scale;
         }
     }
-    crate::linalg::determinant_in_place(&mut data.task).abs()
+    determinant_small(&mut task, n).abs()
 }

@@ -46,18 +46,18 @@ pub mod rnea;
 pub mod robot;
 pub mod urdf;
 
-pub use crba::crba;
+pub use crba::{crba, effective_inertias_after_fk};
 pub use data::Data;
 pub use dynamics::{
     cartesian_inertia, dynamics_terms_after_fk, dynamics_terms_after_fk_moving_base,
     forward_dynamics, DynamicsError,
 };
 pub use io::{Commands, Hardware, Measurements, Wrench};
-pub use jacobian::{jacobians, singularity_measure};
+pub use jacobian::{jacobians, jacobians_after_fk, singularity_measure};
 pub use kinematics::forward_kinematics;
 pub use model::{dh_transform, AttachedFrame, DhRow, Inertia, Joint, JointKind, Model};
 pub use param_error::ParamError;
-pub use rnea::{gravity_torques, rnea, rnea_moving_base, MovingBase};
+pub use rnea::{gravity_torques, gravity_torques_after_fk, rnea, rnea_moving_base, MovingBase};
 pub use robot::{builtin, load, parse, RobotError, BUILTIN_ROBOTS};
 
 /// A rigid transform (rotation matrix + translation). `a * b` composes; `pose * point` maps.

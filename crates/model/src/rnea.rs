@@ -222,6 +222,23 @@ pub fn gravity_torques(
     Ok(())
 }
 
+/// [`gravity_torques`] with the kinematics already in `data` ([`forward_kinematics`] at
+/// the same `q`): the backward pass alone, bit for bit the same torques. Allocation-free.
+/// Errors only when `data` was built for another model.
+pub fn gravity_torques_after_fk(
+    model: &Model,
+    data: &mut Data,
+    gravity_base: &Vector3<f64>,
+) -> Result<(), DimensionError> {
+    DimensionError::check(
+        "data (built for another model)",
+        data.frames.len(),
+        model.dof() + 1,
+    )?;
+    gravity_after_fk(model, data, gravity_base);
+    Ok(())
+}
+
 /// The backward pass of RNEA at rest, kinematics already in `data.frames`.
 pub(crate) fn gravity_after_fk(model: &Model, data: &mut Data, gravity_base: &Vector3<f64>) {
     let n = model.dof();

@@ -1,13 +1,16 @@
 //! Stage 2, **estimate**: the measured-state dynamics on the controller model at the
 //! measured `q` — gravity and base-motion torques by RNEA with the apparent gravity
 //! `−base_specific_force` (2.2.2; with [`GravityMode::AccelerometerAndGyro`] also the
-//! deck's rotation), the effective inertias by CRBA (for the observers, 2.8), the measured
-//! endpoint pose — and the two force-sensor estimates: the contact wrench (payload weight
-//! removed with that orientation and the apparent gravity, tare) and the handle reading
-//! (tare). Later stages reuse these results; nothing here runs the dynamics twice.
+//! deck's rotation), the effective inertias of the observed joints (the diagonal of CRBA's
+//! mass matrix, for the observers, 2.8), the measured endpoint pose — and the two
+//! force-sensor estimates: the contact wrench (payload weight removed with that orientation
+//! and the apparent gravity, tare) and the handle reading (tare). Later stages reuse these results; one forward kinematics serves them all.
 
 use heavylift_model::io::{Commands, Measurements};
-use heavylift_model::{crba, gravity_torques, rnea_moving_base, MovingBase};
+use heavylift_model::{
+    effective_inertias_after_fk, forward_kinematics, gravity_torques_after_fk, rnea_moving_base,
+    MovingBase,
+};
 use nalgebra::{Rotation3, Vector3};
 
 use super::{Braked, Controller, Estimates, Sample};
@@ -42,14 +45,8 @@ impl Controller {
         } else {
             self.model.gravity
         };
-        let observers_on = self.config.compensation.observers && !sample.hold;
-        let need_inertia = observers_on && self.observers.iter().any(|o| o.is_some());
-        if need_inertia && crba(&self.model, &mut self.data, q).is_ok() {
-            for j in 0..n {
-                self.telemetry.effective_inertia[j] = self.data.effective_inertia[j];
-            }
-        }
-        if gravity_torques(&self.model, &mut self.data, q, &g).is_err() {
+        // One forward kinematics at the measured q for everything below.
+        if forward_kinematics(&self.model, &mut self.data, q).is_err() {
             return Err(self.brake_with(
                 Fault::WrongLength {
                     signal: Signal::JointPosition(0),
@@ -59,6 +56,18 @@ impl Controller {
                 cmd,
             ));
         }
+        // The observers' effective inertias: the mass-matrix diagonal of the observed joints
+        // only (bit-equal to CRBA's), from the first observed joint out.
+        let observers_on = self.config.compensation.observers && !sample.hold;
+        let first_observed = self.observers.iter().position(|o| o.is_some());
+        if let (true, Some(first)) = (observers_on, first_observed) {
+            if effective_inertias_after_fk(&self.model, &mut self.data, first).is_ok() {
+                self.telemetry.effective_inertia[first..n]
+                    .copy_from_slice(&self.data.effective_inertia.as_slice()[first..n]);
+            }
+        }
+        // Cannot fail: the kinematics above used this data.
+        let _ = gravity_torques_after_fk(&self.model, &mut self.data, &g);
         if accel_ok && self.config.compensation.gravity == GravityMode::AccelerometerAndGyro {
             self.add_deck_rotation(q, &g, &m.base_angular_velocity, period_s);
         }

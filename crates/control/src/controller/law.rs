@@ -17,7 +17,7 @@
 
 use heavylift_model::friction::FrictionInput;
 use heavylift_model::io::Measurements;
-use heavylift_model::jacobians;
+use heavylift_model::jacobians_after_fk;
 
 use super::{Controller, Estimates, LawOutput, Sample};
 use crate::friction_observer::FrictionObserverInput;
@@ -149,11 +149,12 @@ impl Controller {
         let q2 = q.get(1).copied().unwrap_or(0.0);
         if self.contact_ff.params().enabled {
             // The contact load carried by the wrist motors (crate::contact_feedforward), at
-            // the measured joints; cross-faded in with the friction blend (bumpless).
+            // the measured joints (the estimate stage's kinematics); cross-faded in with the
+            // friction blend (bumpless).
             let on = self.mode == Mode::Insertion
                 && !hold
                 && contact.valid
-                && jacobians(&self.model, &mut self.data, q).is_ok();
+                && jacobians_after_fk(&self.model, &mut self.data).is_ok();
             self.contact_ff.update(
                 dt,
                 on,

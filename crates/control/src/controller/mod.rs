@@ -27,9 +27,9 @@
 //!    Acknowledge clears it when the measurements are valid again.
 //! 2. **estimate** (`estimate.rs`): measured-state dynamics on the controller model at the
 //!    measured `q` — gravity and base-motion torques by RNEA with the apparent gravity
-//!    `−base_specific_force` (2.2.2), the effective inertias by CRBA (for the observers,
-//!    2.8), the measured endpoint pose; the contact estimate (weight removed with that
-//!    orientation and the apparent gravity, tare) and the handle reading (tare).
+//!    `−base_specific_force` (2.2.2), the effective inertias (the mass-matrix diagonal, for
+//!    the observers, 2.8), the measured endpoint pose; the contact estimate (weight removed
+//!    with that orientation and the apparent gravity, tare) and the handle reading (tare).
 //! 3. **law** (`law.rs`, resolved-rate helpers in `motion.rs`): the mode switch on request
 //!    (refused near a singularity or while faulted; otherwise bumpless: `q_des` re-seeded,
 //!    the proportional torque carried over as a decaying transfer torque, observers
