@@ -35,6 +35,9 @@ use crate::pid::PidParams;
 use crate::recorder::RecorderParams;
 use crate::refit::RefitParams;
 use crate::structural_filter::StructuralFilterParams;
+use crate::supervisor::{
+    ForceLimitParams, FrictionBound, JointChannelParams, PlausibilityParams, SupervisorParams,
+};
 use crate::torque_loop::{RollerScrewParams, TorqueLoopParams};
 use crate::util::{check_finite, check_nonneg, check_pos, check_range};
 use crate::watchdog::JamWatchdogParams;
@@ -375,6 +378,9 @@ pub struct ControllerConfig {
     /// Notch or low-pass on the contact wrench of the admittance law against the structural
     /// mode ([`crate::structural_filter`]). Default off (not in the thesis; opt-in).
     pub structural_filter: StructuralFilterParams,
+    /// The safety supervisor: force limit on two channels, cross-check, plausibility,
+    /// timing, stops ([`crate::supervisor`]). Default on, 2500 N (AdeptOne: 200 N).
+    pub supervisor: SupervisorParams,
 }
 
 impl Default for ControllerConfig {
@@ -441,6 +447,7 @@ fn heavy_lift(pids: [PidParams; 6]) -> ControllerConfig {
         refit: RefitParams::default(),
         contact_feedforward: ContactFeedForwardParams::default(),
         structural_filter: StructuralFilterParams::default(),
+        supervisor: SupervisorParams::default(),
     }
 }
 
@@ -583,6 +590,28 @@ impl ControllerConfig {
             // above the sensors' noise and far below the forces of chapter 4.
             handle_deadband: ADEPT_DEADBAND,
             contact_deadband: ADEPT_DEADBAND,
+            // The JR3 sensors of 4.1 are rated 50 lbf (222 N): the limit sits below that
+            // range; the largest contact of chapter 4's runs is under 100 N.
+            supervisor: SupervisorParams {
+                force: ForceLimitParams {
+                    limit_n: 200.0,
+                    relief_speed_m_s: 0.01,
+                    relief_max_distance_m: 0.05,
+                    ..ForceLimitParams::default()
+                },
+                joint_channel: JointChannelParams {
+                    friction: FrictionBound::adept_one().to_vec(),
+                    force_margin_n: 20.0,
+                    torque_margin_nm: 5.0,
+                    ..JointChannelParams::default()
+                },
+                plausibility: PlausibilityParams {
+                    zero_load_n: 20.0,
+                    person_force_n: 200.0,
+                    ..PlausibilityParams::default()
+                },
+                ..SupervisorParams::default()
+            },
             ..heavy_lift(PidParams::LIGHT_PAYLOAD)
         }
     }
@@ -734,6 +763,9 @@ impl ControllerConfig {
         self.structural_filter
             .validate(self.rate_hz)
             .map_err(|e| e.within("structural_filter"))?;
+        self.supervisor
+            .validate(n, 1.0 / self.rate_hz)
+            .map_err(|e| e.within("supervisor"))?;
         check_pos(
             "mode_switch.transfer_decay_s",
             self.mode_switch.transfer_decay_s,

@@ -37,6 +37,27 @@ pub enum Signal {
     Period,
     /// The motor-torque command of actuator `i` (0-based), as computed.
     MotorCommand(u8),
+    /// The controller clock: the `time_s` passed to successive `update`s.
+    Clock,
+    /// The joint-side estimate of the external wrench (momentum observer on the load cells
+    /// and motor torques, [`crate::supervisor`]).
+    JointSide,
+}
+
+/// Why a reading is implausible although finite and within its range
+/// ([`crate::supervisor`], issue 14 item 2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Implausibility {
+    /// Bit-for-bit the same reading for `frozen_s` while the arm moved.
+    Frozen,
+    /// (Almost) zero while the other channel carries a load.
+    ZeroUnderLoad,
+    /// A handle force beyond what a person applies, held too long.
+    BeyondPerson,
+    /// An accelerometer reading whose magnitude or direction disagrees with gravity seen
+    /// through the tilt sensors, by more than the ship's own acceleration can explain.
+    Gravity,
 }
 
 /// A measurement fault.
@@ -102,6 +123,24 @@ pub enum Fault {
     ActuatorsNearSingular {
         /// σ_min(∂l/∂q), m/rad.
         lever_arm_m: f64,
+    },
+    /// A reading is finite and in range but implausible ([`Implausibility`]).
+    Implausible {
+        /// The measurement.
+        signal: Signal,
+        /// The rule it broke.
+        reason: Implausibility,
+    },
+    /// The two force channels disagree: on joint `joint` the joint-side external torque
+    /// and the one the force sensors explain differ by more than their documented bound,
+    /// for longer than the cross-check's persistence ([`crate::supervisor`]).
+    ChannelDisagreement {
+        /// The joint (0-based).
+        joint: u8,
+        /// Joint-side minus sensor-side external torque, N·m (N prismatic).
+        residual: f64,
+        /// The bound it exceeded, N·m (N).
+        bound: f64,
     },
 }
 

@@ -132,6 +132,7 @@ pub mod pid;
 pub mod recorder;
 pub mod refit;
 pub mod structural_filter;
+pub mod supervisor;
 pub mod torque_loop;
 mod util;
 pub mod watchdog;

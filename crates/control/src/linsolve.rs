@@ -92,6 +92,73 @@ impl SmallSystem {
         }
         self.b[..N].iter().all(|x| x.is_finite())
     }
+
+    /// Inverts the leading `n × n` block of `a` into `inv` (Gauss-Jordan with partial
+    /// pivoting; `a` is destroyed, `b` untouched). Returns `false` — `inv` unspecified —
+    /// in the cases [`Self::solve`] refuses.
+    pub fn invert(
+        &mut self,
+        n: usize,
+        rel_tol: f64,
+        inv: &mut [[f64; MAX_JOINTS]; MAX_JOINTS],
+    ) -> bool {
+        if n == 0 || n > MAX_JOINTS {
+            return false;
+        }
+        let mut scale: f64 = 0.0;
+        for r in 0..n {
+            for c in 0..n {
+                let v = self.a[r][c];
+                if !v.is_finite() {
+                    return false;
+                }
+                scale = scale.max(v.abs());
+            }
+        }
+        if scale == 0.0 {
+            return false;
+        }
+        *inv = [[0.0; MAX_JOINTS]; MAX_JOINTS];
+        for (k, row) in inv.iter_mut().enumerate().take(n) {
+            row[k] = 1.0;
+        }
+        let tol = rel_tol * scale;
+        for k in 0..n {
+            let mut p = k;
+            let mut best = self.a[k][k].abs();
+            for r in (k + 1)..n {
+                let v = self.a[r][k].abs();
+                if v > best {
+                    best = v;
+                    p = r;
+                }
+            }
+            if best <= tol {
+                return false;
+            }
+            if p != k {
+                self.a.swap(p, k);
+                inv.swap(p, k);
+            }
+            let pivot = self.a[k][k];
+            for c in 0..n {
+                self.a[k][c] /= pivot;
+                inv[k][c] /= pivot;
+            }
+            for r in 0..n {
+                let f = self.a[r][k];
+                if r != k && f != 0.0 {
+                    for c in 0..n {
+                        self.a[r][c] -= f * self.a[k][c];
+                        inv[r][c] -= f * inv[k][c];
+                    }
+                }
+            }
+        }
+        inv[..n]
+            .iter()
+            .all(|row| row[..n].iter().all(|x| x.is_finite()))
+    }
 }
 
 #[cfg(test)]
@@ -129,6 +196,39 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn invert_matches_nalgebra() {
+        let mut s: u64 = 777;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for n in 1..=6 {
+            let mut sys = SmallSystem::default();
+            let mut a = DMatrix::zeros(n, n);
+            for r in 0..n {
+                for c in 0..n {
+                    a[(r, c)] = next();
+                    sys.a[r][c] = a[(r, c)];
+                }
+            }
+            let want = a.try_inverse().unwrap();
+            let mut inv = [[0.0; MAX_JOINTS]; MAX_JOINTS];
+            assert!(sys.invert(n, 1e-12, &mut inv));
+            for r in 0..n {
+                for c in 0..n {
+                    assert!((inv[r][c] - want[(r, c)]).abs() < 1e-8 * (1.0 + want[(r, c)].abs()));
+                }
+            }
+        }
+        let mut sys = SmallSystem::default();
+        sys.a[0] = [1.0, 2.0, 0.0, 0.0, 0.0, 0.0];
+        sys.a[1] = [2.0, 4.0, 0.0, 0.0, 0.0, 0.0];
+        assert!(!sys.invert(2, 1e-9, &mut [[0.0; MAX_JOINTS]; MAX_JOINTS]));
     }
 
     #[test]

@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::faults::Fault;
+use crate::supervisor::{EStop, SafetyStatus};
 use crate::watchdog::WatchdogEvent;
 
 /// Largest number of joints the controller supports. A resolved-rate controller needs a
@@ -58,10 +59,26 @@ pub struct OperatorInput {
     /// `contact.tare_samples` samples. The payload must be free of contact and the handle
     /// untouched. Default false.
     pub tare: bool,
-    /// Acknowledge: a rising edge clears a latched fault (if the measurements are valid
-    /// again) and a latched watchdog event; the controller re-seeds `q_des` from the
-    /// measured state. Default false.
+    /// Acknowledge: a rising edge clears a latched fault, watchdog event and supervisor
+    /// event when the measurements are valid again, the stop inputs are released, the
+    /// external force is below the relief level and an encoder jump is confirmed (rules:
+    /// [`crate::supervisor`]); the controller re-seeds `q_des` from the measured state.
+    /// A refusal is reported in `Status::safety.ack_refused`. Default false.
     pub acknowledge: bool,
+    /// The emergency stop (a maintained input: asserted while the button is pressed), with
+    /// the category the installation wired it for: [`EStop::Category0`] brakes now,
+    /// [`EStop::Category1`] decelerates inside the joint limits, then brakes. Latched until
+    /// released and acknowledged. Default none.
+    pub emergency_stop: Option<EStop>,
+    /// The protective stop, category 2 (maintained input, e.g. a safeguard): the desired
+    /// motion ramps to zero and the arm holds with power. Latched until released and
+    /// acknowledged. Default false.
+    pub protective_stop: bool,
+    /// With an acknowledge after an encoder jump: the operator confirms that the joint
+    /// positions now read are true (checked by other means, e.g. re-homing). Without it
+    /// the acknowledge is refused unless the reading came back to its value before the
+    /// jump. Default false.
+    pub confirm_encoders: bool,
 }
 
 /// Why a request was refused.
@@ -88,6 +105,9 @@ pub enum Refusal {
     JacobianSingular,
     /// A force sensor needed by insertion mode is invalid (non-finite or saturated).
     SensorInvalid,
+    /// A stop, a relief or a latched supervisor event is in effect
+    /// ([`crate::supervisor`]; acknowledge first).
+    Stopped,
 }
 
 /// What the controller does about a latched fault.
@@ -182,6 +202,9 @@ pub struct Status {
     pub time_s: f64,
     /// Number of `update` calls while active.
     pub samples: u64,
+    /// The safety supervisor: its state, latched event, both force channels and the limit
+    /// ([`crate::supervisor`]).
+    pub safety: SafetyStatus,
 }
 
 /// Per-joint terms of the last sample, for recording and plots (joint order; entries

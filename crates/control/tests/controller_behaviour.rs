@@ -11,6 +11,7 @@ use heavylift_control::contact_estimate::{
 };
 use heavylift_control::faults::{Fault, Signal};
 use heavylift_control::pid::PidParams;
+use heavylift_control::supervisor::AckRefusal;
 use heavylift_control::watchdog::{JamWatchdogParams, WatchdogEvent};
 use heavylift_control::{ControllerConfig, Joystick, Mode, OperatorInput, Refusal, SafeAction};
 use heavylift_model::friction::{FrictionInput, FrictionLaw, MotorTorqueFriction};
@@ -666,16 +667,40 @@ fn acknowledge_clears_only_when_the_measurements_are_valid() {
         r.m.q.as_slice(),
         "re-seeded from the measurement"
     );
-    // A brake fault (encoder jump) clears when the new reading is consistent.
+    // A brake fault (encoder jump): the slipped reading is not taken as true on a plain
+    // acknowledge (issue 14: "+0.1 rad encoder slip, then acknowledge") ...
     r.m.q[5] += 0.1;
     assert_eq!(
         r.step(&OperatorInput::default()).safe_action,
         SafeAction::Brake
     );
+    r.step(&OperatorInput::default());
     let s = r.step(&ack);
+    assert_eq!(s.safe_action, SafeAction::Brake);
+    assert_eq!(
+        s.safety.ack_refused,
+        Some(AckRefusal::EncoderUnconfirmed { joint: 5 })
+    );
+    assert!(r.cmd.brake);
+    r.step(&OperatorInput::default());
+    // ... only when the operator confirms it (checked by other means) ...
+    let confirm = OperatorInput {
+        confirm_encoders: true,
+        ..ack
+    };
+    let s = r.step(&confirm);
     assert_eq!(s.safe_action, SafeAction::None);
+    assert_eq!(s.safety.ack_refused, None);
     assert!(!r.cmd.brake);
     assert_eq!(r.c.q_des()[5], r.m.q[5]);
+    // ... or when the reading came back (a glitch).
+    r.step(&OperatorInput::default());
+    r.m.q[5] += 0.1;
+    r.step(&OperatorInput::default());
+    r.m.q[5] -= 0.1;
+    r.step(&OperatorInput::default());
+    let s = r.step(&ack);
+    assert_eq!(s.safe_action, SafeAction::None, "{s:?}");
 }
 
 // ---------------------------------------------------------------- insertion mode

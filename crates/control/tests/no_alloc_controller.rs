@@ -107,7 +107,14 @@ fn exercise(r: &mut Rig) {
         r.c.status().safe_action,
         heavylift_control::SafeAction::Brake
     );
+    // The jumped reading needs confirming (the acknowledge rule of an encoder jump).
     r.step(&ack);
+    assert!(r.c.status().safety.ack_refused.is_some());
+    r.step(&OperatorInput::default());
+    r.step(&OperatorInput {
+        confirm_encoders: true,
+        ..ack
+    });
     assert!(r.c.status().fault.is_none());
     for _ in 0..50 {
         r.step(&cart);

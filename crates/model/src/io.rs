@@ -147,6 +147,19 @@ impl Commands {
 pub trait Hardware {
     /// Fill `m` with the latest measurements (allocation-free).
     fn read(&mut self, m: &mut Measurements);
-    /// Send commands; they are held (zero-order hold) until the next `write`.
+    /// Send commands; they are held (zero-order hold) until the next `write` — or until the
+    /// command deadline passes (see [`Hardware::set_command_deadline`]).
     fn write(&mut self, c: &Commands);
+    /// Arms the hardware-side command watchdog: when no `write` arrives within
+    /// `deadline_s` (s; typically a few control periods) of the previous one, the hardware
+    /// engages the brakes and zeroes the motor torques on its own, until the next `write`
+    /// (a drive's safe torque off on a lost command stream: the controller may have
+    /// crashed or stalled). `None` disarms it. Returns whether this hardware has such a
+    /// watchdog; the default implementation has none and returns `false`, so a caller that
+    /// needs one can refuse to run. [`crate::io`]'s simulator (`heavylift_sim::Plant`)
+    /// implements it; a real implementation must, in its drive or safety controller.
+    fn set_command_deadline(&mut self, deadline_s: Option<f64>) -> bool {
+        let _ = deadline_s;
+        false
+    }
 }

@@ -102,6 +102,10 @@ pub struct Joint {
     pub velocity_limit: f64,
     /// Effort limit (absolute), N·m or N.
     pub effort_limit: f64,
+    /// Rating of the actuator with this joint's index (robot file `actuator_rating`): N
+    /// for a linear actuator (heavy-lift actuators 0-2), N·m for a direct drive; `None`:
+    /// a direct drive is rated at `effort_limit`.
+    pub actuator_rating: Option<f64>,
     /// Mass properties of the link this joint moves, in its DH frame.
     pub link: Inertia,
 }

@@ -21,6 +21,9 @@
 //! lower = -3.14; upper = 3.14      # position limits, rad or m
 //! velocity_limit = 1.0             # rad/s or m/s
 //! effort_limit = 1000.0            # N·m or N
+//! actuator_rating = 150000.0       # optional: rating of the actuator of this index, N (a
+//!                                  # linear actuator) or N·m (a direct drive; default
+//!                                  # effort_limit)
 //! [joint.link]                     # link mass properties in this joint's DH frame
 //! mass = 10.0
 //! com = [0.0, 0.0, 0.0]
@@ -138,6 +141,12 @@ pub struct JointFile {
     pub velocity_limit: f64,
     /// Effort limit, N·m or N (> 0).
     pub effort_limit: f64,
+    /// Rating of the actuator with this joint's index (> 0): N for a linear actuator (the
+    /// heavy-lift actuators 0-2), N·m motor torque for a direct drive. Optional; a direct
+    /// drive defaults to `effort_limit`. Commands are clamped to it by the controller and
+    /// the plant.
+    #[serde(default)]
+    pub actuator_rating: Option<f64>,
     /// Link mass properties in this joint's DH frame.
     pub link: BodyFile,
 }
@@ -354,6 +363,11 @@ pub fn from_file(raw: &RobotFile, file: &str) -> Result<Model, RobotError> {
         if !(j.effort_limit.is_finite() && j.effort_limit > 0.0) {
             return Err(err(f("effort_limit"), "must be finite and > 0".into()));
         }
+        if let Some(r) = j.actuator_rating {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(err(f("actuator_rating"), "must be finite and > 0".into()));
+            }
+        }
         if joints.iter().any(|o: &Joint| o.name == j.name) {
             return Err(err(f("name"), format!("duplicate joint name `{}`", j.name)));
         }
@@ -370,6 +384,7 @@ pub fn from_file(raw: &RobotFile, file: &str) -> Result<Model, RobotError> {
             upper: j.upper,
             velocity_limit: j.velocity_limit,
             effort_limit: j.effort_limit,
+            actuator_rating: j.actuator_rating,
             link: body(&j.link, file, &f("link"))?,
         });
     }

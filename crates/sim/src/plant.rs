@@ -76,8 +76,9 @@ use crate::flexible_mode::{FlexibleMode, FlexibleModeParams};
 use crate::gripper::{Gripper, PayloadBody, PayloadLoads};
 use crate::ship::{BaseMotion, ShipMotion, ShipMotionParams};
 
-/// Force rating of the heavy-lift linear actuators, N. The thesis is silent; 150 kN holds
-/// the heavy payload (1360.78 kg) with margin at the base actuators' smallest lever arm.
+/// Force rating of the heavy-lift linear actuators when the robot file gives none
+/// (`actuator_rating` of joints 1-3), N. The thesis is silent; 150 kN holds the heavy
+/// payload (1360.78 kg) with margin at the base actuators' smallest lever arm.
 pub const LINEAR_ACTUATOR_FORCE_LIMIT_N: f64 = 150_000.0;
 
 /// How the actuators drive the joints.
@@ -503,10 +504,15 @@ pub struct Plant {
     /// Motor torque commanded (held from the last write), N·m.
     motor_command: DVector<f64>,
     /// Saturation of each actuator's motor torque, N·m: direct drives at their joint's
-    /// `effort_limit`; the linear actuators at [`LINEAR_ACTUATOR_FORCE_LIMIT_N`] through the
-    /// roller screw.
+    /// `actuator_rating` (default `effort_limit`); the linear actuators at their
+    /// `actuator_rating` (default [`LINEAR_ACTUATOR_FORCE_LIMIT_N`]) through the roller screw.
     motor_torque_limit: DVector<f64>,
     brake: bool,
+    /// The hardware-side command watchdog (`Hardware::set_command_deadline`): its deadline,
+    /// the time of the last `write`, and whether it has braked since.
+    command_deadline_s: Option<f64>,
+    last_write_s: f64,
+    deadline_tripped: bool,
     handle_wrench: Wrench,
     /// Per-step response of each actuator's lag, `1 − exp(−dt/lag)` (1 without lag).
     lag_alpha: DVector<f64>,
@@ -634,15 +640,21 @@ impl Plant {
             motor_torque: DVector::zeros(n),
             motor_command: DVector::zeros(n),
             motor_torque_limit: DVector::from_fn(n, |k, _| {
-                let direct = model.joints[k].effort_limit;
+                let joint = &model.joints[k];
                 match &params.actuation {
                     ActuationParams::HeavyLift { .. } if k < 3 => {
-                        LINEAR_ACTUATOR_FORCE_LIMIT_N / params.actuation.shaft_rad_per_m()
+                        joint
+                            .actuator_rating
+                            .unwrap_or(LINEAR_ACTUATOR_FORCE_LIMIT_N)
+                            / params.actuation.shaft_rad_per_m()
                     }
-                    _ => direct,
+                    _ => joint.actuator_rating.unwrap_or(joint.effort_limit),
                 }
             }),
             brake: false,
+            command_deadline_s: None,
+            last_write_s: 0.0,
+            deadline_tripped: false,
             handle_wrench: Wrench::zero(),
             lag_alpha: DVector::from_fn(n, |k, _| {
                 let lag = params.actuator_lag_s[k];
@@ -830,6 +842,12 @@ impl Plant {
             }
         }
         self.update_load_forces();
+    }
+
+    /// Whether the command watchdog ([`Hardware::set_command_deadline`]) has braked since
+    /// it was armed.
+    pub fn command_deadline_tripped(&self) -> bool {
+        self.deadline_tripped
     }
 
     /// Each actuator's motor torque saturation, N·m (commands beyond it are clipped).
@@ -1049,6 +1067,14 @@ impl Plant {
     pub fn step(&mut self) -> Result<(), StepError> {
         let dt = self.params.physics_dt_s;
         let n = self.model.dof();
+        if let Some(d) = self.command_deadline_s {
+            // No fresh command within the deadline: brake, no motor torque (until a write).
+            if self.time_s - self.last_write_s > d && !self.brake {
+                self.brake = true;
+                self.motor_command.fill(0.0);
+                self.deadline_tripped = true;
+            }
+        }
         if self.q.iter().chain(self.qd.iter()).any(|v| !v.is_finite()) {
             return Err(StepError::NonFinite);
         }
@@ -1652,8 +1678,20 @@ impl Hardware for Plant {
         };
     }
 
+    /// The plant brakes (and zeroes the motor commands) when the next `write` is later than
+    /// `deadline_s` after the last one, checked every physics step (off by default, so every
+    /// experiment's figures are those without it). A non-finite or non-positive deadline
+    /// disarms it.
+    fn set_command_deadline(&mut self, deadline_s: Option<f64>) -> bool {
+        self.command_deadline_s = deadline_s.filter(|d| d.is_finite() && *d > 0.0);
+        self.last_write_s = self.time_s;
+        self.deadline_tripped = false;
+        true
+    }
+
     fn write(&mut self, c: &Commands) {
         let n = self.model.dof();
+        self.last_write_s = self.time_s;
         self.brake = c.brake;
         for k in 0..n.min(c.motor_torque.len()) {
             let v = c.motor_torque[k];

@@ -19,10 +19,12 @@ use heavylift_model::friction::FrictionInput;
 use heavylift_model::io::Measurements;
 use heavylift_model::jacobians_after_fk;
 
+use super::supervise::Directive;
 use super::{Controller, Estimates, LawOutput, Sample};
 use crate::friction_observer::FrictionObserverInput;
-use crate::mode::{Mode, OperatorInput, Refusal, MAX_JOINTS};
+use crate::mode::{Joystick, Mode, OperatorInput, Refusal, MAX_JOINTS};
 use crate::pid::PidInput;
+use crate::supervisor::SafeState;
 
 impl Controller {
     /// The law stage: mode switch, desired motion (`q_des`, `q̇_des`), joint torques.
@@ -44,6 +46,11 @@ impl Controller {
         if input.mode != self.mode {
             if self.latch.is_faulted() {
                 self.status.mode_refused = Some(Refusal::Faulted);
+            } else if self.sup.state != SafeState::Normal || self.sup.event.is_some() {
+                self.status.mode_refused = Some(Refusal::Stopped);
+            } else if input.mode == Mode::Insertion && self.watchdog.latched().is_some() {
+                // A latched watchdog event clears only on acknowledge, never by a switch.
+                self.status.mode_refused = Some(Refusal::Watchdog);
             } else if input.mode == Mode::Insertion && self.singular {
                 self.status.mode_refused = Some(Refusal::NearSingularity {
                     measure: self.measure,
@@ -75,12 +82,34 @@ impl Controller {
         m: &Measurements,
         input: &OperatorInput,
     ) {
-        let (n, dt) = (self.n, sample.dt);
+        let dt = sample.dt;
         let (contact, handle) = (&est.contact, &est.handle);
         let mut qdv = [0.0; MAX_JOINTS];
         // the structural filter runs every sample (primed, no transient on a mode switch);
         // only the admittance law uses its output
         let contact_filtered = self.structural_filter.apply(&contact.contact_sensor);
+        match self.directive() {
+            Directive::Law => {}
+            Directive::Hold => return self.integrate(&qdv, dt),
+            Directive::Ramp(v) => {
+                if !sample.hold {
+                    let ramp = OperatorInput {
+                        joystick: Joystick::Joint(v),
+                        ..OperatorInput::default()
+                    };
+                    self.position_motion(&ramp, dt, &mut qdv);
+                }
+                return self.integrate(&qdv, dt);
+            }
+            Directive::Relief(x) => {
+                // The relief moves even while a fault holds (it lowers the force).
+                if !self.singular {
+                    self.status.desired_twist = x;
+                    self.cartesian_step(true, &x, dt, &mut qdv, true);
+                }
+                return self.integrate(&qdv, dt);
+            }
+        }
         if !sample.hold {
             match self.mode {
                 Mode::Position => self.position_motion(input, dt, &mut qdv),
@@ -118,7 +147,12 @@ impl Controller {
                 }
             }
         }
-        for j in 0..n {
+        self.integrate(&qdv, dt);
+    }
+
+    /// `q_des += q̇_des·dt`, `q̇_des` kept for the next sample.
+    fn integrate(&mut self, qdv: &[f64; MAX_JOINTS], dt: f64) {
+        for j in 0..self.n {
             let v = qdv[j];
             self.q_des[j] += v * dt;
             self.qd_des[j] = v;
@@ -228,9 +262,6 @@ impl Controller {
         }
         self.admittance.reset();
         self.contact_ff.reset();
-        if !position {
-            self.watchdog.acknowledge();
-        }
         self.mode = to;
     }
 }

@@ -109,12 +109,17 @@ struct Braked;
 struct Sample {
     /// The period used this sample, s: `period_s` when finite and positive, else nominal.
     dt: f64,
-    /// [`SafeAction::Hold`] in effect (q_des frozen, no friction compensation).
+    /// [`SafeAction::Hold`] in effect (q_des frozen, no friction compensation); set by the
+    /// supervisor's `stops_and_acknowledge` after the acknowledge.
     hold: bool,
     /// A sensor problem the current mode does not latch (reported in the status).
     warning: Option<Fault>,
     /// Rising edge of the tare input.
     tare: bool,
+    /// Rising edge of the acknowledge input.
+    ack: bool,
+    /// No fault was found in this sample's measurements, period and clock.
+    valid: bool,
 }
 
 /// What the estimate stage passes on (the dynamics themselves are in `Controller::data`).
@@ -221,6 +226,8 @@ pub struct Controller {
     measured_pose: Pose,
     sys: SmallSystem,
     nominal_dt: f64,
+    /// The safety supervisor's state (`supervise.rs`).
+    sup: supervise::SupervisorState,
 }
 
 /// Severity of a fault: what the controller does about it.
@@ -238,7 +245,9 @@ fn action_for(f: &Fault) -> SafeAction {
         | Fault::Saturated { signal, .. }
         | Fault::Stale { signal, .. }
         | Fault::Frozen { signal, .. }
-        | Fault::OutOfOrder { signal } => by_signal(signal),
+        | Fault::OutOfOrder { signal }
+        | Fault::Implausible { signal, .. } => by_signal(signal),
+        Fault::ChannelDisagreement { .. } => SafeAction::Hold,
         Fault::EncoderJump { .. }
         | Fault::WrongLength { .. }
         | Fault::ActuatorsNearSingular { .. } => SafeAction::Brake,
@@ -280,7 +289,10 @@ impl Controller {
             q_lo[j] = mj.lower + jc.limit_margin;
             q_hi[j] = mj.upper - jc.limit_margin;
             speed[j] = jc.speed_limit.min(mj.velocity_limit);
-            effort[j] = mj.effort_limit;
+            // Direct drives: the robot file's actuator rating (default its effort limit).
+            effort[j] = mj
+                .effort_limit
+                .min(mj.actuator_rating.unwrap_or(f64::INFINITY));
         }
         let pids = config
             .joints
@@ -309,9 +321,14 @@ impl Controller {
                 base,
                 torque_loops,
             } => {
+                // The force command never exceeds the linear actuator's rating in the robot
+                // file (the loop's integrator is clamped there too).
                 let mk = |k: usize| {
                     let mut p = torque_loops[k];
                     p.screw = *screw;
+                    if let Some(r) = model.joints.get(k).and_then(|j| j.actuator_rating) {
+                        p.force_limit_n = p.force_limit_n.min(r);
+                    }
                     TorqueLoop::new(p)
                 };
                 Some(LinearDrive {
@@ -398,6 +415,7 @@ impl Controller {
             measured_pose: Pose::identity(),
             sys: SmallSystem::default(),
             nominal_dt,
+            sup: supervise::SupervisorState::default(),
             model,
             config,
         })
@@ -649,6 +667,9 @@ impl Controller {
         self.latch.clear();
         self.safe = SafeAction::None;
         self.watchdog.acknowledge();
+        let prev_time = self.sup.prev_time_s;
+        self.sup.reset();
+        self.sup.prev_time_s = prev_time;
         if m.q.len() == self.n {
             self.reseed(m);
         }
@@ -691,6 +712,7 @@ impl Controller {
             r.clear();
         }
         self.refit_pending = false;
+        self.sup.reset();
         self.gyro_prev = None;
         self.gyro_accel = Vector3::zeros();
         self.blend = 0.0;
@@ -789,6 +811,12 @@ impl Controller {
     }
 
     fn latch_fault(&mut self, f: Fault) {
+        if !self.latch.is_faulted() && std::env::var_os("HL_DEBUG_SUP").is_some() {
+            eprintln!(
+                "DEBUG fault t={} {:?} force={:?}",
+                self.status.time_s, f, self.sup.status
+            );
+        }
         self.latch.latch(f);
         self.safe = worse(self.safe, action_for(&f));
     }
@@ -808,15 +836,21 @@ impl Controller {
     /// wrong length brakes).
     ///
     /// Each sample needs a fresh reading: `m.seq` must advance and `m.time_s` stay within
-    /// the stale limits of [`crate::FaultConfig`] of `time_s`, or a fault latches. Here on
-    /// synthetic measurements (the crate documentation runs it against the plant):
+    /// the stale limits of [`crate::FaultConfig`] of `time_s`, or a fault latches; the
+    /// period and the clock's advance must be within the timing limits of
+    /// [`crate::supervisor::TimingParams`] of the configured rate. Here on synthetic
+    /// measurements — joints that do not follow the torques and a silent contact sensor,
+    /// which the supervisor's channel rules would rightly call implausible, so they are off
+    /// (the crate documentation runs the controller against the plant with everything on):
     ///
     /// ```
     /// use heavylift_control::{Controller, ControllerConfig, Joystick, OperatorInput};
     /// use heavylift_model::{builtin, Commands, Measurements};
     ///
     /// let model = builtin("heavy-lift-light")?;
-    /// let mut controller = Controller::configure(model.clone(), ControllerConfig::heavy_lift_light())?;
+    /// let mut config = ControllerConfig::heavy_lift_light();
+    /// config.supervisor.enabled = false;
+    /// let mut controller = Controller::configure(model.clone(), config)?;
     /// let mut m = Measurements::new(&model, 3); // the heavy-lift robot has 3 load cells
     /// m.q.copy_from_slice(&[0.0, -1.0, 1.05, 1.0, 0.5, 0.0]);
     /// controller.activate(&m)?; // q_des := q
@@ -875,7 +909,8 @@ impl Controller {
         input: &OperatorInput,
         cmd: &mut Commands,
     ) -> Result<(), Braked> {
-        let sample = self.validate(time_s, period_s, m, input, cmd)?;
+        let mut sample = self.validate(time_s, period_s, m, input, cmd);
+        self.stops_and_acknowledge(&mut sample, m, input, cmd)?;
         let est = self.estimate(&sample, period_s, m, cmd)?;
         let law = self.law(&sample, &est, m, input);
         let law = self.supervise(&sample, &est, law, m, cmd)?;

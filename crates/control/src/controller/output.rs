@@ -127,6 +127,8 @@ impl Controller {
         cmd.brake = true;
         self.prev_motor = [0.0; MAX_JOINTS];
         self.reinit_loops = true;
+        // The brakes' torque is not measured: the joint side starts over after them.
+        self.sup.momentum_reset();
     }
 
     /// The sample's status: lifecycle, mode, fault, safe action and the compensations
@@ -140,6 +142,9 @@ impl Controller {
         self.status.mode = self.mode;
         self.status.fault = self.latch.fault();
         self.status.safe_action = self.safe;
+        self.status.safety = self.sup.status;
+        self.status.safety.state = self.sup.state;
+        self.status.safety.event = self.sup.event;
         self.status.watchdog = self.watchdog.latched();
         self.status.singularity_measure = self.measure;
         self.status.singular = self.singular;

@@ -1,14 +1,15 @@
 //! Stage 1, **validate**: the period, buffer lengths, joint positions and velocities
 //! (finite, in range, no encoder jump), the sequence counter and timestamp, load cells,
 //! accelerometer, joystick and — in insertion mode — both force sensors. A fault latches
-//! and selects a [`SafeAction`]; an acknowledge (rising edge) with valid measurements
-//! clears it. A [`SafeAction::Brake`] ends the sample here.
+//! and selects a [`crate::SafeAction`]; the supervisor's `stops_and_acknowledge` then
+//! handles an acknowledge and brakes when needed. The period and the clock are checked
+//! here too (timing supervision, issue 14 item 3).
 
 use heavylift_model::io::{Commands, Measurements};
 
-use super::{Braked, Controller, Sample};
+use super::{Controller, Sample};
 use crate::faults::{Fault, RangeLimits, Signal};
-use crate::mode::{Joystick, Mode, OperatorInput, SafeAction};
+use crate::mode::{Joystick, Mode, OperatorInput};
 
 fn wrench_in_range(w: &crate::Wrench, f_range: f64, t_range: f64, signal: Signal) -> Option<Fault> {
     if !w.is_finite() {
@@ -28,9 +29,11 @@ fn wrench_in_range(w: &crate::Wrench, f_range: f64, t_range: f64, signal: Signal
 }
 
 impl Controller {
-    /// The validate stage: latches what it finds (or clears the latch on acknowledge),
-    /// brakes when the joint state cannot be trusted, and returns the checked period and
-    /// the sample's flags.
+    /// The validate stage: latches what it finds and returns the checked period and the
+    /// sample's flags (the acknowledge and the brake decision follow in the supervisor's
+    /// `stops_and_acknowledge`). The timing rules (period, clock) are the supervisor's
+    /// ([`crate::supervisor::TimingParams`]); an unusable period is replaced by the nominal
+    /// one, so a long period cannot make a long position step.
     pub(super) fn validate(
         &mut self,
         time_s: f64,
@@ -38,7 +41,7 @@ impl Controller {
         m: &Measurements,
         input: &OperatorInput,
         cmd: &mut Commands,
-    ) -> Result<Sample, Braked> {
+    ) -> Sample {
         let n = self.n;
         self.status.samples += 1;
         if cmd.motor_torque.len() != n {
@@ -48,44 +51,86 @@ impl Controller {
                 expected: n as u32,
             });
         }
-        let dt = if period_s.is_finite() && period_s > 0.0 {
-            period_s
-        } else {
-            self.latch_fault(Fault::NonFinite {
+        let timing = self.config.supervisor.timing;
+        let mut timing_fault = None;
+        let dt = if !(period_s.is_finite() && period_s > 0.0) {
+            timing_fault = Some(Fault::NonFinite {
                 signal: Signal::Period,
             });
             self.nominal_dt
+        } else if !timing.accepts(period_s, self.nominal_dt) {
+            timing_fault = Some(Fault::OutOfRange {
+                signal: Signal::Period,
+                value: period_s,
+            });
+            self.nominal_dt
+        } else {
+            period_s
         };
+        if timing.check_clock {
+            let clock = self.check_clock(time_s);
+            timing_fault = timing_fault.or(clock);
+        }
+        if let Some(f) = timing_fault {
+            self.latch_fault(f);
+        }
         let (found, warning) = self.check(time_s, m, input);
         self.status.sensor_warning = warning;
         let ack = input.acknowledge && !self.prev_ack;
         self.prev_ack = input.acknowledge;
         let tare = input.tare && !self.prev_tare;
         self.prev_tare = input.tare;
-        match found {
-            Some(f) => self.latch_fault(f),
-            None => {
-                if ack && (self.latch.is_faulted() || self.watchdog.latched().is_some()) {
-                    let was = self.latch.is_faulted();
-                    self.latch.clear();
-                    self.safe = SafeAction::None;
-                    self.watchdog.acknowledge();
-                    if was && cmd.motor_torque.len() == n {
-                        self.reseed(m);
-                    }
+        if let Some(f) = found {
+            if let Fault::EncoderJump { joint, step } = f {
+                if self.sup.encoder_jump.is_none() {
+                    let before = m.q.get(joint as usize).map_or(0.0, |q| q - step);
+                    self.sup.encoder_jump = Some((joint, before));
                 }
             }
+            self.latch_fault(f);
         }
-        if self.safe == SafeAction::Brake || cmd.motor_torque.len() != n {
-            self.write_brake(cmd);
-            return Err(Braked);
-        }
-        Ok(Sample {
+        Sample {
             dt,
-            hold: self.safe == SafeAction::Hold,
+            hold: false,
             warning,
             tare,
-        })
+            ack,
+            valid: found.is_none() && timing_fault.is_none() && cmd.motor_torque.len() == n,
+        }
+    }
+
+    /// The clock rule: `time_s` must advance by `[min, max] × nominal` per sample (the
+    /// first sample after activation only sets the reference).
+    fn check_clock(&mut self, time_s: f64) -> Option<Fault> {
+        if !time_s.is_finite() {
+            return Some(Fault::NonFinite {
+                signal: Signal::Clock,
+            });
+        }
+        let prev = self.sup.prev_time_s.replace(time_s);
+        let advance = time_s - prev?;
+        if advance < 0.0 {
+            Some(Fault::OutOfOrder {
+                signal: Signal::Clock,
+            })
+        } else if advance == 0.0 {
+            Some(Fault::Frozen {
+                signal: Signal::Clock,
+                repeats: 1,
+            })
+        } else if !self
+            .config
+            .supervisor
+            .timing
+            .accepts(advance, self.nominal_dt)
+        {
+            Some(Fault::OutOfRange {
+                signal: Signal::Clock,
+                value: advance,
+            })
+        } else {
+            None
+        }
     }
 
     /// Validation without latching (activation).
@@ -179,7 +224,9 @@ impl Controller {
                 }));
             }
         }
-        if self.mode == Mode::Position {
+        // The joystick of position mode, and of the mode being entered (a switch takes
+        // effect in this sample).
+        if self.mode == Mode::Position || input.mode == Mode::Position {
             let finite = match input.joystick {
                 Joystick::None => true,
                 Joystick::Cartesian(x) => x.iter().all(|v| v.is_finite()),

@@ -39,7 +39,17 @@ impl Rig {
         Self::with_config(robot, q, ControllerConfig::for_robot(robot).unwrap())
     }
 
-    pub fn with_config(robot: &str, q: &[f64], config: ControllerConfig) -> Self {
+    /// The rig's measurements are synthetic and not physically consistent: the joints do
+    /// not follow the torques (the supervisor's joint side would rightly read the held arm
+    /// as an external force) and readings stay bit-for-bit constant while a velocity says
+    /// the arm moves (a frozen sensor). So the supervisor's channel rules are off here
+    /// (`supervisor.enabled`; its stops, timing and acknowledge rules still act); they are
+    /// tested against the plant (`tests/supervisor.rs`). The rig runs at 1 kHz, so the
+    /// configuration's rate is set to that (the timing rules hold a controller run at
+    /// another rate than its configured one).
+    pub fn with_config(robot: &str, q: &[f64], mut config: ControllerConfig) -> Self {
+        config.supervisor.enabled = false;
+        config.rate_hz = 1.0 / DT;
         let model = builtin(robot).unwrap();
         let cells = config.actuation.load_cells();
         let mut m = Measurements::new(&model, cells);

@@ -4,11 +4,13 @@
 
 use heavylift_control::config::ControllerConfig;
 use heavylift_control::mode::Mode;
+use heavylift_control::Controller;
 use heavylift_identify::feedforward::FeedForward;
+use heavylift_model::io::{Commands, Hardware, Measurements};
 use heavylift_model::{jacobians, Data, Model};
 use heavylift_sim::scenes::{FlatWingParams, LightPayloadParams, SlottedWingParams};
 use heavylift_sim::{
-    ContactModel, ContactParams, Environment, Gripper, PlantFrictionParams, PlantParams,
+    ContactModel, ContactParams, Environment, Gripper, Plant, PlantFrictionParams, PlantParams,
 };
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
@@ -280,6 +282,67 @@ pub fn rig_spec(p: &SceneParams<'_>) -> Result<(RigSpec, SceneGeometry), RunErro
         record_physics: false,
     };
     Ok((spec, geometry))
+}
+
+/// A built scene, activated at its start configuration: the plant with the payload and
+/// the wing, the controller in its built-in configuration for the scene, and their buffers.
+/// For a caller that drives the loop itself (the fault campaign injects faults between the
+/// plant's `read` and the controller's `update`); [`run_scene`] uses the contact rig.
+pub struct Scene {
+    /// The robot.
+    pub model: Model,
+    /// The plant (payload, wing contact).
+    pub plant: Plant,
+    /// The controller, active in position mode.
+    pub ctrl: Controller,
+    /// Measurement buffer (read once at activation).
+    pub meas: Measurements,
+    /// Command buffer.
+    pub cmd: Commands,
+    /// Scene geometry.
+    pub geometry: SceneGeometry,
+}
+
+/// Builds a scene from its [`rig_spec`] (wing from `q_ref`, start pose by IK, plant,
+/// controller) and activates the controller. `adjust` may change the controller
+/// configuration and the plant parameters before they are used (e.g. the fault campaign's
+/// realistic sensors).
+pub fn build_scene(
+    p: &SceneParams<'_>,
+    adjust: impl FnOnce(&mut ControllerConfig, &mut PlantParams),
+) -> Result<Scene, RunError> {
+    let (mut spec, geometry) = rig_spec(p)?;
+    adjust(&mut spec.controller, &mut spec.plant);
+    let model = spec.plant_model;
+    let n = model.dof();
+    let mut plant = Plant::new(
+        model.clone(),
+        spec.plant,
+        spec.contact,
+        spec.payload_in_endpoint,
+    )
+    .map_err(|e| failed("plant", e))?;
+    plant
+        .set_state(&spec.q0, &vec![0.0; n])
+        .map_err(|e| failed("initial state", e))?;
+    let hold = plant.hold_torques();
+    plant.preset_motor_torques(hold.as_slice());
+    let load_cells = spec.controller.actuation.load_cells();
+    let mut ctrl = Controller::configure(spec.controller_model, spec.controller)
+        .map_err(|e| failed("controller", e))?;
+    let mut meas = Measurements::new(&model, load_cells);
+    let cmd = Commands::new(&model);
+    plant.read(&mut meas);
+    ctrl.activate(&meas)
+        .map_err(|e| failed("controller activation", e))?;
+    Ok(Scene {
+        model,
+        plant,
+        ctrl,
+        meas,
+        cmd,
+        geometry,
+    })
 }
 
 /// Runs one scene: `user(t)` is the user's force on the handle (handle axes, N). Progress
