@@ -31,17 +31,12 @@ impl Controller {
         let n = self.n;
         let q = m.q.as_slice();
         let accel_ok = self.config.compensation.gravity.uses_accelerometer()
-            && !matches!(
-                self.latch.fault(),
-                Some(Fault::NonFinite {
-                    signal: Signal::Accelerometer
-                }) | Some(Fault::OutOfRange {
-                    signal: Signal::Accelerometer,
-                    ..
-                })
-            );
+            && !self.signal_invalid(Signal::Accelerometer);
         let g = if accel_ok {
             self.apparent_gravity(m)
+        } else if self.config.compensation.gravity.uses_accelerometer() {
+            // The accelerometer failed: gravity seen through the tilt sensors.
+            self.tilt_gravity(m)
         } else {
             self.model.gravity
         };
@@ -134,6 +129,17 @@ impl Controller {
             for j in 0..n {
                 d.gravity_torque[j] = d.tau[j];
             }
+        }
+    }
+
+    /// The model's gravity in the base frame as the tilt sensors see the base
+    /// (`Measurements::base_orientation`; the model's gravity when that is not finite).
+    pub(super) fn tilt_gravity(&self, m: &Measurements) -> Vector3<f64> {
+        let g = m.base_orientation.inverse() * self.model.gravity;
+        if g.iter().all(|v| v.is_finite()) {
+            g
+        } else {
+            self.model.gravity
         }
     }
 

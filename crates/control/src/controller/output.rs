@@ -151,15 +151,7 @@ impl Controller {
         self.status.compensations = Compensations {
             gravity: c.gravity != GravityMode::Off && self.safe != SafeAction::Brake,
             gravity_from_accelerometer: c.gravity == GravityMode::Accelerometer
-                && !matches!(
-                    self.latch.fault(),
-                    Some(Fault::NonFinite {
-                        signal: Signal::Accelerometer
-                    }) | Some(Fault::OutOfRange {
-                        signal: Signal::Accelerometer,
-                        ..
-                    })
-                ),
+                && !self.signal_invalid(Signal::Accelerometer),
             torque_loops: self.linear.is_some() && c.torque_loops && !hold,
             observers: has_obs && c.observers && !hold && self.blend < 1.0,
             observers_adapting: has_obs

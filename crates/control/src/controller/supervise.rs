@@ -66,6 +66,9 @@ pub(super) struct SupervisorState {
     force_channel: ForceChannel,
     /// The joint-side force of this sample, base frame, N (zero when unavailable).
     joint_force_base: Vector3<f64>,
+    /// The contact sensor, the handle sensor, the accelerometer found implausible since
+    /// the last acknowledge (not used meanwhile).
+    invalid: [bool; 3],
     /// The joint and its last reading before an encoder jump (the acknowledge rule).
     pub encoder_jump: Option<(u8, f64)>,
     /// The previous `time_s` (clock rule).
@@ -278,7 +281,7 @@ impl Controller {
         let dt = sample.dt;
         let jc = &self.config.supervisor.joint_channel;
         let contact_ok =
-            est.contact.valid && !est.contact.taring && !self.faulted(Signal::ContactWrench);
+            est.contact.valid && !est.contact.taring && !self.signal_invalid(Signal::ContactWrench);
         let f_contact = est.contact.contact_sensor.force;
         let contact_n = if contact_ok { f_contact.norm() } else { 0.0 };
         self.sup.status.contact_force_n = contact_n;
@@ -409,7 +412,7 @@ impl Controller {
             // The limit acts on what the joint side proves: its force less what friction
             // and the model can explain.
             let proven = joint_n - b_f;
-            if !self.faulted(Signal::JointSide) && proven > contact_n && joint_n > 0.0 {
+            if proven > contact_n && joint_n > 0.0 {
                 let f = rot.inverse() * f_joint;
                 self.sup.set_force(f, proven, ForceChannel::JointSide);
             }
@@ -447,9 +450,10 @@ impl Controller {
         }
     }
 
-    /// Whether a fault on `signal` is latched.
-    fn faulted(&self, signal: Signal) -> bool {
-        match self.latch.fault() {
+    /// Whether `signal` is not to be used: the latched fault is about it, or one of the
+    /// supervisor's plausibility rules found it implausible since the last acknowledge.
+    pub(super) fn signal_invalid(&self, signal: Signal) -> bool {
+        let latched = match self.latch.fault() {
             Some(
                 Fault::NonFinite { signal: s }
                 | Fault::OutOfRange { signal: s, .. }
@@ -458,9 +462,15 @@ impl Controller {
                 | Fault::Frozen { signal: s, .. }
                 | Fault::Implausible { signal: s, .. },
             ) => s == signal,
-            Some(Fault::ChannelDisagreement { .. }) => false,
             _ => false,
-        }
+        };
+        latched
+            || match signal {
+                Signal::ContactWrench => self.sup.invalid[0],
+                Signal::HandleWrench => self.sup.invalid[1],
+                Signal::Accelerometer => self.sup.invalid[2],
+                _ => false,
+            }
     }
 
     /// The plausibility rules of each channel.
@@ -518,6 +528,12 @@ impl Controller {
             }
         }
         if let Some((signal, reason)) = found {
+            let slot = match signal {
+                Signal::ContactWrench => 0,
+                Signal::HandleWrench => 1,
+                _ => 2,
+            };
+            self.sup.invalid[slot] = true;
             self.latch_fault(Fault::Implausible { signal, reason });
         }
     }
@@ -531,13 +547,15 @@ impl Controller {
             .over
             .update(force > fp.limit_n, dt, fp.persistence_s);
         let relief_level = fp.relief_fraction * fp.limit_n;
+        let relieved = matches!(self.sup.event, Some(SafetyEvent::OverForce { .. }));
         match self.sup.state {
             SafeState::Relieving => {
                 self.sup.relief_elapsed_s += dt;
                 let moved = (est.p_meas - self.sup.relief_start).norm();
-                if force < relief_level {
+                // Back off to half the relief level, so that the hold that follows (its
+                // servo settling, the sensor's noise) stays below it.
+                if force < 0.5 * relief_level {
                     self.sup.state = SafeState::Holding;
-                    self.sup.relief_failed = false;
                 } else if self.sup.relief_elapsed_s >= fp.relief_timeout_s
                     || moved >= fp.relief_max_distance_m
                 {
@@ -547,6 +565,11 @@ impl Controller {
             }
             SafeState::Braked => {}
             SafeState::Holding if self.sup.relief_failed => {}
+            // After a relief the hold keeps the force below the relief level: it backs off
+            // again when the force rises over it (within the same distance and time).
+            SafeState::Holding if relieved && force > relief_level => {
+                self.sup.state = SafeState::Relieving;
+            }
             _ if over => {
                 self.sup.latch(SafetyEvent::OverForce {
                     channel: self.sup.force_channel,

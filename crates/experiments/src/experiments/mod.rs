@@ -7,6 +7,7 @@ pub mod adept_position;
 pub mod common;
 pub mod environment_step;
 pub mod field;
+pub mod fault_campaign;
 pub mod friction_extraction;
 pub mod insertion;
 pub mod plant;
@@ -37,4 +38,5 @@ pub static ALL: &[ExperimentEntry] = &[
     field::payload_identification::ENTRY,
     field::disturbance_study::ENTRY,
     field::autonomous_transport::ENTRY,
+    fault_campaign::ENTRY,
 ];
