@@ -12,20 +12,27 @@
 //!   the joint side — a momentum observer ([`MomentumObserver`], De Luca & Mattone 2003) on
 //!   the joint torques the arm actually received (heavy-lift joints 1-3 from the load cells
 //!   through the actuator geometry, the direct drives from their motor torque) against the
-//!   controller's model, `r ≈ τ_ext`, solved for the endpoint wrench through `J_taskᵀ` at the
-//!   measured `q`. The limit acts on the larger of the valid channels; over it for
-//!   `force.persistence_s`, the supervisor latches [`SafetyEvent::OverForce`] and
-//!   **relieves**: it drops the servo push (`q_des := q`, no transfer torque, integrators
-//!   reset) and backs the payload off along the estimated contact force at
-//!   `relief_speed_m_s` until the force is below `relief_fraction × limit` (default 20 %),
-//!   then holds with power ([`SafeState::Holding`]).
+//!   controller's model, `r ≈ τ_ext`, solved for the endpoint force through `J_taskᵀ` at the
+//!   measured `q`. The joint side cannot see the friction of its direct drives (Table 24's
+//!   wrist friction is 18.7 % of the motor torque, hundreds of N·m under load), so its force
+//!   comes with a bound `B_F = Σ_j ‖(J_taskᵀ)⁻¹ force rows, column j‖·friction_j + margin`
+//!   ([`SafetyStatus::joint_force_bound_n`], typically 2-3 kN while the heavy-lift wrist
+//!   moves): the limit acts on the larger of the contact sensor's force and what the joint
+//!   side *proves*, `|F_joint| − B_F`. So the joint side alone enforces the limit only
+//!   against forces above `limit + B_F` (a dead contact sensor is caught sooner by its
+//!   plausibility rules, below). Over the limit for `force.persistence_s`, the supervisor
+//!   latches [`SafetyEvent::OverForce`] and **relieves**: it drops the servo push
+//!   (`q_des := q`, no transfer torque, integrators reset) and backs the payload off along
+//!   the estimated contact force at `relief_speed_m_s` until the force is below half of
+//!   `relief_fraction × limit` (default 20 %), then holds with power
+//!   ([`SafeState::Holding`]), backing off again if the force rises over the relief level.
 //! * **Cross-check**: on every joint the joint-side external torque `r_j` and the one the
 //!   force sensors explain, `(J_baseᵀ·W_sensors)_j`, must agree within
 //!   `b_j = friction bound_j + ‖J_v,j‖·force_margin_n + ‖J_ω,j‖·torque_margin_nm`
 //!   ([`FrictionBound`]: the friction the joint side cannot see, e.g. Table 24's
 //!   `(56.5 N·m + 0.187·|τ_m|)·(1 + 10·|q̇|)` on joint 4, with margin; the margins cover the
 //!   model's payload and link errors and the neglected `Cᵀq̇` term). Disagreement for
-//!   `joint_channel.persistence_s` latches [`crate::Fault::ChannelDisagreement`] (hold).
+//!   `joint_channel.persistence_s` latches [`crate::faults::Fault::ChannelDisagreement`] (hold).
 //!   The bound is per joint in joint space, so a wrist joint's large friction uncertainty
 //!   widens only that joint's bound and never hides a disagreement on joints 1-3.
 //! * **Plausibility** of each channel ([`PlausibilityParams`], faults
@@ -538,7 +545,7 @@ impl StopParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         check_range("ramp_s", self.ramp_s, 1e-6, 10.0)?;
         check_pos("stopped_speed", self.stopped_speed)?;
-        if !(self.max_stop_s >= self.ramp_s) {
+        if self.max_stop_s.is_nan() || self.max_stop_s < self.ramp_s {
             return Err(ParamError::new("max_stop_s", "must be ≥ ramp_s"));
         }
         Ok(())
@@ -721,11 +728,15 @@ mod tests {
         assert!(p.validate(6, 5e-3).is_err());
         p.joint_channel.observer_gain_per_s = 300.0;
         assert!(p.validate(4, 5e-3).is_err());
-        let mut f = ForceLimitParams::default();
-        f.relief_fraction = 1.0;
+        let f = ForceLimitParams {
+            relief_fraction: 1.0,
+            ..ForceLimitParams::default()
+        };
         assert!(f.validate().is_err());
-        let mut s = StopParams::default();
-        s.max_stop_s = 0.1;
+        let s = StopParams {
+            max_stop_s: 0.1,
+            ..StopParams::default()
+        };
         assert!(s.validate().is_err());
     }
 

@@ -811,12 +811,6 @@ impl Controller {
     }
 
     fn latch_fault(&mut self, f: Fault) {
-        if !self.latch.is_faulted() && std::env::var_os("HL_DEBUG_SUP").is_some() {
-            eprintln!(
-                "DEBUG fault t={} {:?} force={:?}",
-                self.status.time_s, f, self.sup.status
-            );
-        }
         self.latch.latch(f);
         self.safe = worse(self.safe, action_for(&f));
     }

@@ -100,9 +100,6 @@ impl SupervisorState {
     }
 
     fn latch(&mut self, e: SafetyEvent) {
-        if self.event.is_none() && std::env::var_os("HL_DEBUG_SUP").is_some() {
-            eprintln!("DEBUG event {:?} {:?}", e, self.status);
-        }
         self.event.get_or_insert(e);
     }
 }
@@ -522,7 +519,8 @@ impl Controller {
         if self.config.compensation.gravity.uses_accelerometer() {
             let expected = m.base_orientation.inverse() * (-self.model.gravity);
             let off = (m.base_specific_force - expected).norm();
-            let bad = !(off <= pp.accel_bound_m_s2);
+            // NaN (a non-finite reading) counts as bad.
+            let bad = off.is_nan() || off > pp.accel_bound_m_s2;
             if self.sup.accel.update(bad, dt, pp.accel_time_s) {
                 found = found.or(Some((Signal::Accelerometer, Implausibility::Gravity)));
             }

@@ -183,7 +183,12 @@ impl FaultCampaignParams {
         let r = &self.realism;
         in_range("realism.force_noise_n", r.force_noise_n, 0.0, 100.0)?;
         in_range("realism.torque_noise_nm", r.torque_noise_nm, 0.0, 100.0)?;
-        in_range("realism.load_cell_noise_n", r.load_cell_noise_n, 0.0, 1000.0)?;
+        in_range(
+            "realism.load_cell_noise_n",
+            r.load_cell_noise_n,
+            0.0,
+            1000.0,
+        )?;
         in_range(
             "realism.accelerometer_noise_m_s2",
             r.accelerometer_noise_m_s2,
@@ -191,10 +196,18 @@ impl FaultCampaignParams {
             1.0,
         )?;
         if !(1..=1000).contains(&r.command_deadline_periods) {
-            return Err(invalid("realism.command_deadline_periods", "must be in 1..=1000"));
+            return Err(invalid(
+                "realism.command_deadline_periods",
+                "must be in 1..=1000",
+            ));
         }
         let f = &self.faults;
-        in_range("faults.frozen_start_offset_m", f.frozen_start_offset_m, -0.1, 0.0)?;
+        in_range(
+            "faults.frozen_start_offset_m",
+            f.frozen_start_offset_m,
+            -0.1,
+            0.0,
+        )?;
         in_range("faults.frozen_at_s", f.frozen_at_s, 0.1, 20.0)?;
         in_range("faults.jog_speed_m_s", f.jog_speed_m_s, 1e-9, 0.25)?;
         in_range("faults.hard_push_n", f.hard_push_n, 1e-9, 1000.0)?;
@@ -202,14 +215,29 @@ impl FaultCampaignParams {
         in_range("faults.handle_stuck_n", f.handle_stuck_n, 0.0, 1e4)?;
         in_range("faults.gap_s", f.gap_s, 1e-9, 10.0)?;
         in_range("faults.long_period_s", f.long_period_s, 1e-9, 1e3)?;
-        if !(f.huge_period_s > 0.0) {
+        if f.huge_period_s.is_nan() || f.huge_period_s <= 0.0 {
             return Err(invalid("faults.huge_period_s", "must be > 0"));
         }
         in_range("faults.encoder_slip_rad", f.encoder_slip_rad, -1.0, 1.0)?;
-        in_range("faults.transport_speed_m_s", f.transport_speed_m_s, 1e-9, 1.0)?;
+        in_range(
+            "faults.transport_speed_m_s",
+            f.transport_speed_m_s,
+            1e-9,
+            1.0,
+        )?;
         in_range("faults.stop_at_s", f.stop_at_s, 0.2, 10.0)?;
-        in_range("faults.friction_drift_per_s", f.friction_drift_per_s, 0.0, 100.0)?;
-        in_range("checks.max_peak_ratio", self.checks.max_peak_ratio, 0.0, 10.0)?;
+        in_range(
+            "faults.friction_drift_per_s",
+            f.friction_drift_per_s,
+            0.0,
+            100.0,
+        )?;
+        in_range(
+            "checks.max_peak_ratio",
+            self.checks.max_peak_ratio,
+            0.0,
+            10.0,
+        )?;
         in_range(
             "checks.max_time_over_limit_s",
             self.checks.max_time_over_limit_s,
@@ -331,7 +359,11 @@ fn run_one(
     // detection plus `after_s` (the hard push's toggle, let-go and acknowledge are timed
     // from its detection), at most `max_duration`.
     let open_ended = matches!(sc.kind, Kind::PositionJog | Kind::HardPush);
-    let max_duration = if open_ended { 20.0 } else { t_fault + s.after_s };
+    let max_duration = if open_ended {
+        20.0
+    } else {
+        t_fault + s.after_s
+    };
     let duration = max_duration;
     let mut pose = fi.pose.clone();
     pose.offset_m[1] = offset;
@@ -411,9 +443,8 @@ fn run_one(
         };
         let mut user = Vector3::y() * push * ramp(time, s.push_start_s, 0.2);
         let since = out.detected_at_s.map_or(f64::NEG_INFINITY, |t| time - t);
-        let let_go = (kind == Kind::LetGo && after)
-            || (kind == Kind::HardPush && since >= 1.5)
-            || transport;
+        let let_go =
+            (kind == Kind::LetGo && after) || (kind == Kind::HardPush && since >= 1.5) || transport;
         if let_go {
             user = Vector3::zeros();
         }
@@ -437,8 +468,7 @@ fn run_one(
                 }
                 Kind::EncoderSlip => m.q[4] += f.encoder_slip_rad,
                 Kind::FtSaturation => {
-                    m.contact_wrench.force.y =
-                        built.ctrl.config().watchdog.sensor_force_range_n;
+                    m.contact_wrench.force.y = built.ctrl.config().watchdog.sensor_force_range_n;
                 }
                 _ => {}
             }
@@ -512,11 +542,14 @@ fn run_one(
                 if after && out.detected_at_s.is_none() {
                     out.detected_at_s = Some(time);
                     out.what = Some(a);
-                    detected_pos = Some(to_isometry(&built.plant.endpoint_pose()).translation.vector);
+                    detected_pos =
+                        Some(to_isometry(&built.plant.endpoint_pose()).translation.vector);
                 }
             }
             if kind == Kind::HardPush {
-                if (1.0..1.1).contains(&since) && (st.safety.event.is_none() || st.mode != Mode::Insertion) {
+                if (1.0..1.1).contains(&since)
+                    && (st.safety.event.is_none() || st.mode != Mode::Insertion)
+                {
                     toggle_ok = false;
                 }
                 if (2.0..2.01).contains(&since) {
@@ -533,8 +566,10 @@ fn run_one(
                 out.ack_refused = Some(st.safety.ack_refused.is_some() && st.fault.is_some());
             }
             out.braked = built.cmd.brake;
-            out.holding = matches!(st.safety.state, SafeState::Holding | SafeState::Stopping { .. })
-                || st.safe_action == heavylift_control::SafeAction::Hold;
+            out.holding = matches!(
+                st.safety.state,
+                SafeState::Holding | SafeState::Stopping { .. }
+            ) || st.safe_action == heavylift_control::SafeAction::Hold;
             out.final_state = format!(
                 "{:?}, safe action {:?}{}",
                 st.safety.state,
@@ -558,10 +593,13 @@ fn run_one(
             built.plant.write(&built.cmd);
         }
         for _ in 0..substeps {
-            built
-                .plant
-                .step()
-                .map_err(|e| RunError::Failed(format!("{}: plant step at t = {:.4} s: {e}", sc.name, built.plant.time_s())))?;
+            built.plant.step().map_err(|e| {
+                RunError::Failed(format!(
+                    "{}: plant step at t = {:.4} s: {e}",
+                    sc.name,
+                    built.plant.time_s()
+                ))
+            })?;
         }
         // The truth: the contact force on the payload, and its quasi-static part (mean of
         // the last 10 ms, see the module doc).
