@@ -11,7 +11,9 @@ use heavylift_experiments::ExperimentConfig;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-const NUMBERS: &[&str] = &["nan", "inf", "-inf", "1e308", "-1e308", "-0.0", "0", "1e-320", "-1", "\"x\"", "[]"];
+const NUMBERS: &[&str] = &[
+    "nan", "inf", "-inf", "1e308", "-1e308", "-0.0", "0", "1e-320", "-1", "\"x\"", "[]",
+];
 
 fn mutate(rng: &mut ChaCha8Rng, text: &str) -> String {
     let mut bytes = text.as_bytes().to_vec();
@@ -27,8 +29,14 @@ fn mutate(rng: &mut ChaCha8Rng, text: &str) -> String {
                 bytes.drain(i..j);
             }
             2 => {
-                let a = bytes[..i].iter().rposition(|b| *b == b'\n').map_or(0, |p| p + 1);
-                let b = bytes[i..].iter().position(|b| *b == b'\n').map_or(bytes.len(), |p| i + p + 1);
+                let a = bytes[..i]
+                    .iter()
+                    .rposition(|b| *b == b'\n')
+                    .map_or(0, |p| p + 1);
+                let b = bytes[i..]
+                    .iter()
+                    .position(|b| *b == b'\n')
+                    .map_or(bytes.len(), |p| i + p + 1);
                 let line = bytes[a..b].to_vec();
                 bytes.splice(b..b, line);
             }
@@ -65,12 +73,18 @@ fn mutated_experiment_files_never_panic_the_loader() {
             .collect();
         for _ in 0..200 {
             let text = mutate(&mut rng, e.toml);
-            let key = keys.get(rng.gen_range(0..keys.len().max(1))).cloned().unwrap_or_default();
+            let key = keys
+                .get(rng.gen_range(0..keys.len().max(1)))
+                .cloned()
+                .unwrap_or_default();
             let value = NUMBERS[rng.gen_range(0..NUMBERS.len())];
             let r = catch_unwind(|| {
                 if let Ok(mut c) = ExperimentConfig::parse(e.name, &text) {
                     let _ = c.set(&format!("{key}={value}"));
-                    let _ = c.set(&mutate(&mut ChaCha8Rng::seed_from_u64(1), &format!("{key}={value}")));
+                    let _ = c.set(&mutate(
+                        &mut ChaCha8Rng::seed_from_u64(1),
+                        &format!("{key}={value}"),
+                    ));
                     let back = c.to_toml();
                     let _ = ExperimentConfig::parse(e.name, &back);
                     true

@@ -51,8 +51,8 @@ use serde::{Deserialize, Serialize};
 use super::insertion::force_impact::{ForceImpactParams, TOML as FORCE_IMPACT_TOML};
 use super::insertion::params::{in_range, invalid, ramp};
 use super::insertion::setup::{build_scene, SceneParams, Wing};
-use crate::rig::to_isometry;
 use crate::registry::{ExperimentEntry, RunError};
+use crate::rig::to_isometry;
 use crate::{ConfigError, ExperimentConfig, Outcome};
 
 /// The embedded TOML (repository `experiments/fault-campaign.toml`).
@@ -707,17 +707,21 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
             limit = c.supervisor.force.limit_n;
         }
     }
-    out.metric("force_limit_n", limit);
+    out.metric("force_limit_n", limit, "N");
     let mut max_actuator = 0.0f64;
     let mut max_step = 0.0f64;
     for (i, sc) in list.iter().enumerate() {
         let r = run_one(&p, &fi, sc)?;
         crate::progress::report((i + 1) as f64 / list.len() as f64);
         let n = sc.name;
-        out.metric(format!("peak_force_n.{n}"), r.peak_force_n);
-        out.metric(format!("peak_ratio.{n}"), r.peak_force_n / limit);
-        out.metric(format!("transient_peak_force_n.{n}"), r.raw_peak_force_n);
-        out.metric(format!("time_over_limit_s.{n}"), r.time_over_s);
+        out.metric(format!("peak_force_n.{n}"), r.peak_force_n, "N");
+        out.metric(format!("peak_ratio.{n}"), r.peak_force_n / limit, "1");
+        out.metric(
+            format!("transient_peak_force_n.{n}"),
+            r.raw_peak_force_n,
+            "N",
+        );
+        out.metric(format!("time_over_limit_s.{n}"), r.time_over_s, "s");
         out.flag(format!("detected.{n}"), r.detected_at_s.is_some());
         out.flag(format!("false_alarm.{n}"), r.false_alarm.is_some());
         let t_fault = match sc.kind {
@@ -726,19 +730,24 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
             _ => p.scene.fault_at_s,
         };
         if let Some(t) = r.detected_at_s {
-            out.metric(format!("detection_delay_s.{n}"), t - t_fault);
+            out.metric(format!("detection_delay_s.{n}"), t - t_fault, "s");
             out.metric(
                 format!("displacement_after_detection_m.{n}"),
                 r.displacement_after_detection_m,
+                "m",
             );
         }
         out.flag(format!("braked.{n}"), r.braked);
         out.flag(format!("holding_with_power.{n}"), r.holding && !r.braked);
-        out.metric(format!("final_force_n.{n}"), r.final_force_n);
+        out.metric(format!("final_force_n.{n}"), r.final_force_n, "N");
         if matches!(sc.kind, Kind::Stop(_)) {
-            out.metric(format!("speed_at_stop_m_s.{n}"), r.speed_at_stop_m_s);
-            out.metric(format!("stopping_distance_m.{n}"), r.stopping_distance_m);
-            out.metric(format!("stopping_time_s.{n}"), r.stopping_time_s);
+            out.metric(format!("speed_at_stop_m_s.{n}"), r.speed_at_stop_m_s, "m/s");
+            out.metric(
+                format!("stopping_distance_m.{n}"),
+                r.stopping_distance_m,
+                "m",
+            );
+            out.metric(format!("stopping_time_s.{n}"), r.stopping_time_s, "s");
         }
         out.notes.push(format!(
             "{n}: {} → {}{}",
@@ -769,8 +778,8 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         }
         if sc.kind == Kind::HardPush {
             let f = r.relieved_below_n.unwrap_or(f64::NAN);
-            out.metric("relieved_force_n", f);
-            out.metric("relief_level_n", 0.2 * limit);
+            out.metric("relieved_force_n", f, "N");
+            out.metric("relief_level_n", 0.2 * limit, "N");
             out.check("relieved_force_n", "<", 0.2 * limit);
         }
         if let Some(cleared) = r.ack_cleared {
@@ -806,9 +815,9 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     }
     // Informative: no scenario here comes near the rating (the clamp is tested in
     // `crates/control/tests/supervisor.rs` and counted by the fuzz example).
-    out.metric("max_base_actuator_command_n", max_actuator);
-    out.metric("actuator_rating_n", rating);
-    out.metric("bad_period_position_step_ratio", max_step);
+    out.metric("max_base_actuator_command_n", max_actuator, "N");
+    out.metric("actuator_rating_n", rating, "N");
+    out.metric("bad_period_position_step_ratio", max_step, "1");
     out.check("bad_period_position_step_ratio", "<=", 1.0 + 1e-9);
     out.notes.push(
         "The plant's brake is ideal (it locks the joints within one physics step): the \
