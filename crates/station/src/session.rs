@@ -345,6 +345,8 @@ impl Session {
             },
             tare,
             acknowledge: self.ack_request,
+            // The supervisor's stop inputs (emergency_stop, protective_stop) stay released.
+            ..OperatorInput::default()
         };
         // Edges: a request is held for one sample, then released.
         self.tare_request = false;
