@@ -10,6 +10,7 @@ mod model_cmd;
 mod report;
 mod run_cmd;
 mod tune_cmd;
+mod tune_sampled;
 
 use std::process::ExitCode;
 

@@ -37,6 +37,8 @@ use heavylift_tune::lti::FrequencyGrid;
 use heavylift_tune::plot::write_bode_svg;
 use serde_json::{json, Value};
 
+use crate::tune_sampled::{self, SampledArgs, SampledSetup};
+
 /// Arguments of `heavylift tune`.
 #[derive(Args, Debug)]
 pub struct TuneArgs {
@@ -69,7 +71,7 @@ fn finite(s: &str) -> Result<f64, String> {
 }
 
 /// A finite number > 0.
-fn positive(s: &str) -> Result<f64, String> {
+pub(crate) fn positive(s: &str) -> Result<f64, String> {
     let v = finite(s)?;
     if v > 0.0 {
         Ok(v)
@@ -79,7 +81,7 @@ fn positive(s: &str) -> Result<f64, String> {
 }
 
 /// A finite number ≥ 0.
-fn non_negative(s: &str) -> Result<f64, String> {
+pub(crate) fn non_negative(s: &str) -> Result<f64, String> {
     let v = finite(s)?;
     if v >= 0.0 {
         Ok(v)
@@ -120,6 +122,9 @@ pub struct JointsArgs {
     /// Coordinate-ascent sweeps refining each joint's worst configuration (0-10).
     #[arg(long, default_value_t = InertiaScanParams::default().refine_sweeps)]
     pub refine_sweeps: usize,
+    /// The sampled-data analysis (control period, delay, actuator lag).
+    #[command(flatten)]
+    pub sampled: SampledArgs,
 }
 
 /// Per-robot defaults of the joint tuning (see the `JointsArgs` docs).
@@ -161,6 +166,7 @@ fn run_joints(a: &JointsArgs) -> Result<Value, String> {
         reference_gains: reference,
     };
     let t = tune_model_joints(&model, &params).map_err(|e| e.to_string())?;
+    let setup = SampledSetup::new(&model, &a.sampled)?;
     let joints: Vec<Value> = t
         .joints
         .iter()
@@ -181,6 +187,7 @@ fn run_joints(a: &JointsArgs) -> Result<Value, String> {
                 "damping_reached": j.tuned.damping_reached,
                 "bandwidth_reached": j.tuned.bandwidth_reached,
                 "note": j.tuned.note,
+                "sampled": setup.joint(j.worst.joint, j.worst.inertia, j.tuned.gains),
                 "reference": j.reference.as_ref().map(|r| json!({
                     "source": reference_source,
                     "gains": gains_json(&r.params.gains),
@@ -188,6 +195,7 @@ fn run_joints(a: &JointsArgs) -> Result<Value, String> {
                     "damping_ratio": r.damping_ratio,
                     "natural_frequency_hz": r.natural_frequency_hz,
                     "stable": r.stable,
+                    "sampled": setup.joint(j.worst.joint, j.worst.inertia, r.params.gains),
                 })),
             })
         })
@@ -212,6 +220,7 @@ fn run_joints(a: &JointsArgs) -> Result<Value, String> {
                 "evaluations": t.scan.evaluations,
             },
             "reference_gains_source": reference_source,
+            "sampled": setup.json(),
         },
         "joints": joints,
         "bandwidth_hz": t.joints.iter().map(|j| j.tuned.analysis.bandwidth_hz).collect::<Vec<_>>(),
@@ -230,6 +239,7 @@ fn print_joints(v: &Value) {
             .unwrap_or(f64::NAN),
         v["parameters"]["damping_ratio"]
     );
+    println!("{}", tune_sampled::setup_line(&v["parameters"]["sampled"]));
     let f = |x: &Value| x.as_f64().unwrap_or(f64::NAN);
     for j in v["joints"].as_array().into_iter().flatten() {
         let g = &j["gains"];
@@ -250,12 +260,20 @@ fn print_joints(v: &Value) {
                 _ => String::new(),
             }
         );
+        println!(
+            "        {}",
+            tune_sampled::line(&j["sampled"], "critical_kp", "K_P")
+        );
         if j["reference"].is_object() {
             let r = &j["reference"];
             println!(
                 "        thesis gains at this inertia: bw {:.3} Hz ζ {:.3}",
                 f(&r["bandwidth_hz"]),
                 f(&r["damping_ratio"])
+            );
+            println!(
+                "        thesis gains {}",
+                tune_sampled::line(&r["sampled"], "critical_kp", "K_P")
             );
         }
     }
@@ -379,6 +397,9 @@ pub struct AdmittanceArgs {
     /// Bandwidth limit as a fraction of the lowest resonance (default 0.1).
     #[arg(long, value_parser = positive)]
     pub bandwidth_fraction: Option<f64>,
+    /// The sampled-data analysis (control period, delay, actuator lag, structural filter).
+    #[command(flatten)]
+    pub sampled: SampledArgs,
 }
 
 /// The documented configuration at which `tune admittance` takes M_R, and why.
@@ -449,6 +470,7 @@ fn axis_json(
     payload_source: &str,
     inner_source: &str,
     thesis: &Value,
+    sampled: Value,
 ) -> Value {
     let (mass_unit, k_unit, b_unit, ka_unit) = match a.params.axis {
         Axis::Translation => ("kg", "N/m", "N*s/m", "m/s/N"),
@@ -486,6 +508,7 @@ fn axis_json(
         "max_stable_admittance": a.limit.max_stable_admittance,
         "bandwidth_at_max_hz": a.limit.bandwidth_at_max_hz,
         "instability_admittance": a.limit.instability_admittance,
+        "sampled": sampled,
         "thesis": thesis,
     })
 }
@@ -711,6 +734,7 @@ fn run_admittance(a: &AdmittanceArgs) -> Result<Value, String> {
         }
         None => None,
     };
+    let setup = SampledSetup::new(&model, &a.sampled)?;
     let translation = axis_json(
         &t_an,
         axis_names[t_row],
@@ -718,10 +742,19 @@ fn run_admittance(a: &AdmittanceArgs) -> Result<Value, String> {
         &t_pay_src,
         &t_inner_src,
         &trans.thesis,
+        setup.admittance(&t_an, false),
     );
-    let rotation = rot_result
-        .as_ref()
-        .map(|(an, m, p, i, th)| axis_json(an, axis_names[r_row], m, p, i, th));
+    let rotation = rot_result.as_ref().map(|(an, m, p, i, th)| {
+        axis_json(
+            an,
+            axis_names[r_row],
+            m,
+            p,
+            i,
+            th,
+            setup.admittance(an, true),
+        )
+    });
     let mut files = Vec::new();
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
@@ -761,6 +794,7 @@ fn run_admittance(a: &AdmittanceArgs) -> Result<Value, String> {
         "robot_argument": a.robot,
         "preset": format!("{preset:?}"),
         "configuration": {"q": q, "source": q_source},
+        "sampled": setup.json(),
         "cartesian_inertia_axes": rows.iter().map(|&r| axis_names[r]).collect::<Vec<_>>(),
         "cartesian_inertia_without_payload": (0..ci.nrows())
             .map(|r| (0..ci.ncols()).map(|c| ci[(r, c)]).collect::<Vec<_>>())
@@ -836,7 +870,16 @@ fn print_admittance(v: &Value) {
             a["limit_source"].as_str().unwrap_or(""),
             f(&a["max_stable_admittance"]),
         );
+        println!(
+            "  continuous model unstable at K_A {} | {}",
+            a["instability_admittance"]
+                .as_f64()
+                .map(|x| format!("{x:.3e}"))
+                .unwrap_or_else(|| "none (stable at every K_A)".into()),
+            tune_sampled::line(&a["sampled"], "critical_admittance", "K_A"),
+        );
     }
+    println!("{}", tune_sampled::setup_line(&v["sampled"]));
     for file in v["files"].as_array().into_iter().flatten() {
         println!("wrote {}", file.as_str().unwrap_or(""));
     }

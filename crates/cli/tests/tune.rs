@@ -457,3 +457,62 @@ fn every_user_error_is_a_message_and_a_nonzero_exit() {
     assert!(e.contains("settle_fraction"), "{e}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn sampled_figures_sit_beside_the_continuous_ones_and_follow_the_loop() {
+    // full scale: both axes have margins and a finite admittance where the sampled loop goes
+    // unstable, although the continuous model never does; the thesis's gain is stable
+    let v = json(&["tune", "admittance", "heavy-lift-light", "--json"]);
+    assert_eq!(num(&v["sampled"]["period_s"]), 1e-3);
+    let crit = |v: &Value, axis: &str| num(&v[axis]["sampled"]["critical_admittance"]);
+    for axis in ["translation", "rotation"] {
+        let a = &v[axis];
+        assert!(a["instability_admittance"].is_null(), "{axis}");
+        let s = &a["sampled"];
+        assert_eq!(s["stable"], true, "{axis}: {s}");
+        assert!(num(&s["gain_margin"]) > 1.0 && num(&s["phase_margin_deg"]) > 0.0);
+        // the gain margin is the factor on K_A to the critical admittance
+        let ratio = crit(&v, axis) / num(&a["admittance_gain"]);
+        assert!(
+            (ratio / num(&s["gain_margin"]) - 1.0).abs() < 0.05,
+            "{axis}: {s}"
+        );
+        assert!(crit(&v, axis) > num(&a["max_stable_admittance"]));
+    }
+    // a computation delay costs phase: the loop goes unstable at a lower admittance (and
+    // with 10 ms the Table 13 force loops themselves are unstable: at every K_A)
+    let d = json(&[
+        "tune",
+        "admittance",
+        "heavy-lift-light",
+        "--json",
+        "--delay-samples",
+        "2",
+    ]);
+    assert!(crit(&d, "translation") < crit(&v, "translation"));
+    assert!(
+        num(&d["translation"]["sampled"]["gain_margin"])
+            < num(&v["translation"]["sampled"]["gain_margin"])
+    );
+    let d = json(&[
+        "tune",
+        "admittance",
+        "heavy-lift-light",
+        "--json",
+        "--delay-samples",
+        "10",
+    ]);
+    assert_eq!(d["translation"]["sampled"]["stable"], false);
+    // the AdeptOne runs at 200 Hz without actuator lag
+    let a = json(&["tune", "admittance", "adept-one", "--json"]);
+    assert_eq!(num(&a["sampled"]["period_s"]), 5e-3);
+    assert_eq!(a["translation"]["sampled"]["actuator_lag_s"], 0.0);
+    assert!(crit(&a, "translation") > num(&a["translation"]["admittance_gain"]));
+    // joints: the K_P at which each tuned joint goes unstable is above its K_P
+    let j = json(&["tune", "joints", "adept-one", "--json"]);
+    for joint in j["joints"].as_array().unwrap() {
+        let kp = num(&joint["gains"]["kp"]);
+        assert!(num(&joint["sampled"]["critical_kp"]) > kp, "{joint}");
+        assert!(num(&joint["sampled"]["gain_margin"]) > 1.0);
+    }
+}

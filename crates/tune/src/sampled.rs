@@ -640,6 +640,32 @@ mod tests {
     }
 
     #[test]
+    fn a_pid_joint_reports_its_high_gain_limit_not_its_low_gain_one() {
+        // I s³ + K_ND s² + K_P s + K_I (K_D on the reference): Routh needs K_ND K_P > I K_I,
+        // so scaled by f the loop is unstable below f = I K_I / (K_ND K_P) as well as at high
+        // gain; the critical gain is the one above the nominal gains.
+        let inertia = 2.0;
+        let g = ActuatorGroup::ideal(PidGains {
+            kp: 400.0,
+            ki: 200.0,
+            kd: 0.0,
+            knd: 40.0,
+        });
+        let p = SampledLoopParams::default();
+        let l = joint_open_loop(inertia, &g, &p).unwrap();
+        let low = inertia * 200.0 / (40.0 * 400.0); // 0.025
+        assert!(!l.closed_loop_stable(low * 0.5).unwrap());
+        assert!(l.closed_loop_stable(low * 2.0).unwrap());
+        let m = analyze_sampled_joint(inertia, &g, &p).unwrap();
+        assert!(m.margins.stable);
+        let kc = m.margins.critical_gain.unwrap();
+        assert!(kc > 1.0, "{kc}");
+        assert!(
+            l.closed_loop_stable(kc * 0.999).unwrap() && !l.closed_loop_stable(kc * 1.001).unwrap()
+        );
+    }
+
+    #[test]
     fn sampled_loop_response_tends_to_the_continuous_one_at_low_frequency() {
         // Admittance loop on the Adept chain with an ideal actuator: at ω ≪ π/T the sampled
         // loop equals the continuous K_A/s·PC·TF_FC with K_D on the error and B_R = K_ND.

@@ -284,8 +284,9 @@ pub struct Margins {
     pub phase_margin_deg: Option<f64>,
     /// Frequency of that gain crossover, Hz.
     pub gain_crossover_hz: Option<f64>,
-    /// Smallest gain factor at which the closed loop is unstable (from its eigenvalues;
-    /// None: stable up to `gain_max`).
+    /// The gain factor at which the closed loop goes unstable (from its eigenvalues; above
+    /// 1 when the loop is stable at its nominal gain, see [`critical_gain`]; None: stable up
+    /// to `gain_max`).
     pub critical_gain: Option<f64>,
 }
 
@@ -326,17 +327,26 @@ fn wrap(a: f64) -> f64 {
     x
 }
 
-/// Smallest `k` in `[gain_min, gain_max]` at which the loop closed with `k` is unstable
-/// (None if stable throughout). Geometric scan by 2 %, then bisection.
+/// The gain factor at which the loop closed with `k` goes unstable (None if stable up to
+/// `gain_max`): if the loop is stable at the nominal gain (k = 1), the smallest `k` in
+/// `[1, gain_max]` at which it is unstable — raising the gain is what destabilises a loop in
+/// service, and a conditionally stable loop (a PID with integral action on a double
+/// integrator is also unstable at small gains) must not report its low-gain limit; else the
+/// smallest `k` in `[gain_min, 1]`. Geometric scan by 2 %, then bisection.
 pub fn critical_gain<L: OpenLoop + ?Sized>(
     l: &L,
     opts: &MarginOptions,
 ) -> Result<Option<f64>, TuneError> {
     opts.validate()?;
-    if !l.closed_loop_stable(opts.gain_min)? {
-        return Ok(Some(opts.gain_min));
+    let start = if l.closed_loop_stable(1.0)? {
+        1.0
+    } else {
+        opts.gain_min
+    };
+    if !l.closed_loop_stable(start)? {
+        return Ok(Some(start));
     }
-    let mut lo = opts.gain_min;
+    let mut lo = start;
     loop {
         let hi = (lo * 1.02).min(opts.gain_max);
         if !l.closed_loop_stable(hi)? {
