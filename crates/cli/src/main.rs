@@ -9,6 +9,7 @@ mod bench_cmd;
 mod model_cmd;
 mod report;
 mod run_cmd;
+mod sweep_cmd;
 mod tune_cmd;
 mod tune_sampled;
 
@@ -45,6 +46,10 @@ enum Command {
     /// Time the model algorithms, the plant, the controller and one simulated second on this
     /// machine (`--json` for one object).
     Bench(bench_cmd::BenchArgs),
+    /// Randomised trials of an experiment over its `[envelope]` (success rate with its
+    /// Wilson interval, failures by kind, time and force percentiles); `sweep merge` joins
+    /// shards.
+    Sweep(sweep_cmd::SweepArgs),
     /// Tuning analyses of thesis Appendix A/B: joint gains, stable admittance, environment
     /// identification from a force step log.
     Tune(tune_cmd::TuneArgs),
@@ -78,6 +83,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench_cmd::run(&args),
         Command::Station(args) => heavylift_station::cli::run_station(&args),
         Command::Replay(args) => heavylift_station::cli::run_replay(&args),
+        Command::Sweep(args) => sweep_cmd::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -87,6 +87,13 @@ pub struct AdmittanceParams {
     pub rotational: [f64; 3],
     /// User amplification gain `k_U` (dimensionless). Range [0, 100]. Default 5 (3.3).
     pub user_gain: f64,
+    /// A separate amplification of the handle *torque*, `k_U,r` (dimensionless), or `None`
+    /// for `k_U` (the thesis's single gain, 2.15). Range [0, 100]. Default `None`. The handle
+    /// torque's share of the twist is then `K_Ar·k_U,r·τ_user`: a person's torque is small
+    /// against the payload's inertia and the contact torques (60 N·m at full scale turns the
+    /// thesis's law 1.2°/s), and a larger `k_U,r` makes the turn quicker without touching the
+    /// contact admittance `K_Ar`, whose stability bound is Appendix A's.
+    pub user_torque_gain: Option<f64>,
     /// Mounting of the user-handle sensor I. Default: at the endpoint, aligned (3.3: "the
     /// user input … is a 6-axis force and torque in the coordinate frame of the endpoint").
     pub user_sensor: SensorMount,
@@ -112,6 +119,7 @@ impl Default for AdmittanceParams {
             translational: [7.0e-5; 3],
             rotational: [7.0e-5; 3],
             user_gain: 5.0,
+            user_torque_gain: None,
             user_sensor: SensorMount::default(),
             contact_sensor: SensorMount::default(),
             max_linear_speed_m_s: [0.1; 3],
@@ -128,6 +136,9 @@ impl AdmittanceParams {
         check_vec_nonneg("translational", &self.translational)?;
         check_vec_nonneg("rotational", &self.rotational)?;
         crate::util::check_range("user_gain", self.user_gain, 0.0, 100.0)?;
+        if let Some(g) = self.user_torque_gain {
+            crate::util::check_range("user_torque_gain", g, 0.0, 100.0)?;
+        }
         self.user_sensor
             .validate()
             .map_err(|e| e.within("user_sensor"))?;
@@ -165,6 +176,7 @@ pub struct AdmittanceOutput {
 pub struct Admittance {
     target: AdmittanceParams,
     k_u: f64,
+    k_ur: f64,
     k_at: Vector3<f64>,
     k_ar: Vector3<f64>,
     rot_user: Rotation3<f64>,
@@ -198,6 +210,7 @@ impl Admittance {
         let mut a = Self {
             target: params,
             k_u: params.user_gain,
+            k_ur: params.user_torque_gain.unwrap_or(params.user_gain),
             k_at: Vector3::from(params.translational),
             k_ar: Vector3::from(params.rotational),
             rot_user: Rotation3::identity(),
@@ -234,6 +247,7 @@ impl Admittance {
     /// targets. The law has no other state.
     pub fn reset(&mut self) {
         self.k_u = self.target.user_gain;
+        self.k_ur = self.target.user_torque_gain.unwrap_or(self.target.user_gain);
         self.k_at = Vector3::from(self.target.translational);
         self.k_ar = Vector3::from(self.target.rotational);
     }
@@ -241,6 +255,11 @@ impl Admittance {
     /// The effective (rate-limited) user gain.
     pub fn effective_user_gain(&self) -> f64 {
         self.k_u
+    }
+
+    /// The effective (rate-limited) gain on the handle torque.
+    pub fn effective_user_torque_gain(&self) -> f64 {
+        self.k_ur
     }
 
     /// The effective admittances `(K_At, K_Ar)`.
@@ -251,6 +270,8 @@ impl Admittance {
     fn slew_gains(&mut self, dt: f64) {
         let t = &self.target;
         self.k_u = slew(self.k_u, t.user_gain, t.user_gain_rate_per_s * dt);
+        let kur = t.user_torque_gain.unwrap_or(t.user_gain);
+        self.k_ur = slew(self.k_ur, kur, t.user_gain_rate_per_s * dt);
         for i in 0..3 {
             let (ta, tr) = (t.translational[i], t.rotational[i]);
             let sa = t.admittance_rate_per_s * dt * ta.abs().max(self.k_at[i].abs());
@@ -284,8 +305,15 @@ impl Admittance {
             &self.k_at,
             &self.k_ar,
         );
-        user.linear *= self.k_u;
-        user.angular *= self.k_u;
+        if self.k_ur == self.k_u {
+            user.linear *= self.k_u;
+            user.angular *= self.k_u;
+        } else {
+            // (2.16): the transfer's ω × r term belongs to the torque's share: it takes k_U,r.
+            let w_r = user.angular.cross(&self.r_user);
+            user.linear = (user.linear - w_r) * self.k_u + w_r * self.k_ur;
+            user.angular *= self.k_ur;
+        }
         let contact = transfer(
             contact_wrench_sensor,
             &self.rot_contact,
@@ -535,5 +563,31 @@ mod tests {
             p.validate().unwrap_err().param,
             "max_angular_speed_rad_s[1]"
         );
+    }
+
+    #[test]
+    fn a_separate_torque_gain_scales_only_the_handle_torque_share() {
+        let mut p = distinct_gains();
+        p.user_sensor.origin_in_endpoint_m = [0.1, -0.2, 0.3];
+        let mut same = Admittance::new(p).unwrap();
+        p.user_torque_gain = Some(6.0);
+        let mut split = Admittance::new(p).unwrap();
+        let force_only = wrench(v(3.0, -1.0, 2.0), v(0.0, 0.0, 0.0));
+        let torque_only = wrench(v(0.0, 0.0, 0.0), v(0.5, 0.2, -0.4));
+        let contact = wrench(v(1.0, 2.0, -3.0), v(0.1, -0.3, 0.2));
+        let zero = wrench(v(0.0, 0.0, 0.0), v(0.0, 0.0, 0.0));
+        // A handle force moves the payload as before; the contact term is untouched.
+        let a = same.update(DT, &force_only, &contact);
+        let b = split.update(DT, &force_only, &contact);
+        assert!((a.twist_endpoint.linear - b.twist_endpoint.linear).norm() < 1e-15);
+        assert!((a.twist_contact.angular - b.twist_contact.angular).norm() < 1e-15);
+        // A handle torque's whole twist (its ω and its ω × r) scales by 6 / 2.
+        let a = same.update(DT, &torque_only, &zero);
+        let b = split.update(DT, &torque_only, &zero);
+        assert!((a.twist_user.angular * 3.0 - b.twist_user.angular).norm() < 1e-12);
+        assert!((a.twist_user.linear * 3.0 - b.twist_user.linear).norm() < 1e-12);
+        assert_eq!(split.effective_user_torque_gain(), 6.0);
+        p.user_torque_gain = Some(-1.0);
+        assert!(Admittance::new(p).is_err());
     }
 }

@@ -18,12 +18,14 @@
 pub mod config;
 pub mod experiments;
 pub mod metrics;
+pub mod operator;
 pub mod outcome;
 pub mod output;
 pub mod plot;
 pub mod progress;
 pub mod registry;
 pub mod rig;
+pub mod sweep;
 pub mod thesis;
 
 pub use config::{apply_override, ConfigError, ExperimentConfig};

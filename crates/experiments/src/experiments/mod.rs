@@ -40,3 +40,9 @@ pub static ALL: &[ExperimentEntry] = &[
     field::autonomous_transport::ENTRY,
     fault_campaign::ENTRY,
 ];
+
+/// The experiments that can be swept over their `[envelope]` (`heavylift sweep`).
+pub static SWEEPABLE: &[crate::sweep::SweepEntry] = &[
+    insertion::ALIGNED_SWEEP,
+    insertion::MISALIGNED_SWEEP,
+];

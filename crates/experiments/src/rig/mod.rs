@@ -166,6 +166,34 @@ pub struct RigSpec {
     pub tare: Tare,
     /// Record the physics-rate contact force ([`RunRecord::physics`]).
     pub record_physics: bool,
+    /// Sensor offsets that appear after the tare (a drift the tare cannot remove).
+    pub sensor_drift: SensorDrift,
+}
+
+/// Offsets added to the force/torque sensors' readings from `after_s` on: a bias that
+/// drifts in after the tare (sensor axes, force N, torque N·m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorDrift {
+    /// From this time on, s.
+    pub after_s: f64,
+    /// Added to the handle sensor's reading.
+    pub handle: Wrench,
+    /// Added to the contact sensor's reading.
+    pub contact: Wrench,
+}
+
+impl Default for SensorDrift {
+    fn default() -> Self {
+        let zero = Wrench {
+            force: Vector3::zeros(),
+            torque: Vector3::zeros(),
+        };
+        Self {
+            after_s: 0.0,
+            handle: zero,
+            contact: zero,
+        }
+    }
 }
 
 /// One control sample (recorded after the plant steps of that period).
@@ -328,6 +356,8 @@ pub struct Rig {
     max_contacts: usize,
     /// Wall time of the last `Controller::update`, ns (real-time accounting only).
     update_ns: u64,
+    /// Sensor offsets added after the tare ([`RigSpec::sensor_drift`]).
+    sensor_drift: SensorDrift,
 }
 
 impl Rig {
@@ -365,6 +395,7 @@ impl Rig {
             (spec.control_period_s, spec.substeps),
             spec.task_frame,
         );
+        rig.sensor_drift = spec.sensor_drift;
         if spec.record_physics {
             rig.record_physics = true;
             rig.physics = Vec::with_capacity(spec.samples * spec.substeps);
@@ -406,6 +437,7 @@ impl Rig {
             physics: Vec::new(),
             max_contacts: 0,
             update_ns: 0,
+            sensor_drift: SensorDrift::default(),
         }
     }
 
@@ -515,6 +547,13 @@ impl Rig {
         };
         plant.set_handle_wrench(user_handle);
         plant.read(&mut self.meas);
+        let d = &self.sensor_drift;
+        if time >= d.after_s {
+            self.meas.handle_wrench.force += d.handle.force;
+            self.meas.handle_wrench.torque += d.handle.torque;
+            self.meas.contact_wrench.force += d.contact.force;
+            self.meas.contact_wrench.torque += d.contact.torque;
+        }
         let started = std::time::Instant::now();
         let status = *self.controller.update(
             time,

@@ -310,6 +310,7 @@ pub fn rig_spec(spec: RigSpec) -> Result<rig::RigSpec, RunError> {
             Tare::Never
         },
         record_physics: spec.record_physics,
+        sensor_drift: Default::default(),
     })
 }
 

@@ -225,7 +225,7 @@ impl ForceImpactParams {
             lug_point_weight: self.contact_weights.lug_point_weight,
             wing: Wing::Flat(self.wing),
             gripper: self.gripper,
-            roll_feedback: Default::default(),
+            mismatch: Default::default(),
         }
     }
 

@@ -125,6 +125,7 @@
 
 pub mod force_impact;
 pub mod geometry;
+pub mod operated;
 pub mod params;
 pub mod plots;
 pub mod setup;
@@ -151,3 +152,20 @@ pub fn default_payload() -> heavylift_sim::scenes::LightPayloadParams {
 pub use force_impact::ENTRY as FORCE_IMPACT;
 pub use slot::{ALIGNED_ENTRY as ALIGNED_INSERTION, MISALIGNED_ENTRY as MISALIGNED_INSERTION};
 pub use spiral::ENTRY as ENDPOINT_SPIRAL;
+
+/// `heavylift sweep aligned-insertion`: trials of the perceiving operator over the
+/// experiment's `[envelope]` ([`operated`]).
+pub const ALIGNED_SWEEP: crate::sweep::SweepEntry = crate::sweep::SweepEntry {
+    name: "aligned-insertion",
+    start_plane_axes: ["start offset across the slot, m", "start offset up, m"],
+    trial: operated::trial,
+    detail: operated::trial_detail,
+};
+
+/// `heavylift sweep misaligned-insertion`.
+pub const MISALIGNED_SWEEP: crate::sweep::SweepEntry = crate::sweep::SweepEntry {
+    name: "misaligned-insertion",
+    start_plane_axes: ["start offset across the slot, m", "start offset up, m"],
+    trial: operated::trial,
+    detail: operated::trial_detail,
+};

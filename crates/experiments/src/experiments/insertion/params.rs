@@ -231,6 +231,10 @@ pub struct ControllerParams {
     pub rotational_admittance: [f64; 3],
     /// User gain k_U. Range [0, 100]. Default 5 (3.3).
     pub user_gain: f64,
+    /// Gain on the handle torque, k_U,r ([`heavylift_control::admittance::AdmittanceParams`]).
+    /// Range [0, 100]. Default 5: the thesis's single k_U.
+    #[serde(default = "default_user_gain")]
+    pub user_torque_gain: f64,
     /// Dead band width on |handle force| and |contact force|, N. Range [0, 50]. Default 0:
     /// the simulations of 3.3 have noise-free sensors (3.1 assumption 2) and no dead band;
     /// the thesis adds one only on the laboratory robot against sensor noise (4.4.1). A
@@ -253,12 +257,17 @@ pub struct ControllerParams {
     pub contact_feedforward: heavylift_control::contact_feedforward::ContactFeedForwardParams,
 }
 
+fn default_user_gain() -> f64 {
+    5.0
+}
+
 impl Default for ControllerParams {
     fn default() -> Self {
         Self {
             translational_admittance: [7.0e-5; 3],
             rotational_admittance: [7.0e-5; 3],
             user_gain: 5.0,
+            user_torque_gain: 5.0,
             force_deadband_n: 0.0,
             torque_deadband_nm: 0.0,
             tare_at_start: true,
@@ -283,6 +292,7 @@ impl ControllerParams {
             1e-3,
         )?;
         in_range("controller.user_gain", self.user_gain, 0.0, 100.0)?;
+        in_range("controller.user_torque_gain", self.user_torque_gain, 0.0, 100.0)?;
         in_range(
             "controller.force_deadband_n",
             self.force_deadband_n,
@@ -304,56 +314,6 @@ impl ControllerParams {
     }
 }
 
-/// A scripted operator who watches the payload's roll against the slot (visual feedback)
-/// and twists the handle against it: DiCicco's outer PD loop on payload attitude (1.3.5)
-/// as a user model. Handle torque about payload Z, N·m:
-/// `τ = clamp(−kp·roll − kd·roll_rate, ±max_torque_nm)`, roll in deg from the plant's
-/// payload pose (what the operator sees), the rate by a backward difference over one
-/// control period. Off (all gains 0) by default: the thesis's user is open loop.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RollFeedbackParams {
-    /// Proportional gain, N·m/deg. Range [0, 100]. Default 0 (off).
-    pub kp_nm_per_deg: f64,
-    /// Derivative gain, N·m·s/deg. Range [0, 100]. Default 0.
-    pub kd_nm_s_per_deg: f64,
-    /// Largest handle torque the operator applies, N·m. Range [0, 200]. Default 0.
-    pub max_torque_nm: f64,
-}
-
-impl RollFeedbackParams {
-    /// Checks every field (`key` is the dotted prefix in the experiment file).
-    pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
-        in_range(
-            &format!("{key}.kp_nm_per_deg"),
-            self.kp_nm_per_deg,
-            0.0,
-            100.0,
-        )?;
-        in_range(
-            &format!("{key}.kd_nm_s_per_deg"),
-            self.kd_nm_s_per_deg,
-            0.0,
-            100.0,
-        )?;
-        in_range(
-            &format!("{key}.max_torque_nm"),
-            self.max_torque_nm,
-            0.0,
-            200.0,
-        )
-    }
-
-    /// The handle torque about payload Z for `roll_deg` and `roll_rate_deg_s`, N·m.
-    pub fn torque_nm(&self, roll_deg: f64, roll_rate_deg_s: f64) -> f64 {
-        let t = -self.kp_nm_per_deg * roll_deg - self.kd_nm_s_per_deg * roll_rate_deg_s;
-        if t.is_finite() {
-            t.clamp(-self.max_torque_nm, self.max_torque_nm)
-        } else {
-            0.0
-        }
-    }
-}
 
 /// Sensor imperfections of the plant (all zero: assumption 2 of 3.1, noise-free sensors).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -477,31 +437,6 @@ impl ContactWeightParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn roll_feedback_opposes_roll_and_is_bounded() {
-        let p = RollFeedbackParams {
-            kp_nm_per_deg: 20.0,
-            kd_nm_s_per_deg: 5.0,
-            max_torque_nm: 100.0,
-        };
-        assert!(p.validate("user.roll_feedback").is_ok());
-        // −20·2 − 5·1 = −45 N·m: against a positive roll that is still growing.
-        assert_eq!(p.torque_nm(2.0, 1.0), -45.0);
-        assert_eq!(p.torque_nm(-2.0, 0.0), 40.0);
-        assert_eq!(p.torque_nm(30.0, 0.0), -100.0);
-        assert_eq!(p.torque_nm(f64::NAN, 0.0), 0.0);
-        assert_eq!(RollFeedbackParams::default().torque_nm(5.0, 3.0), 0.0);
-        let bad = RollFeedbackParams {
-            max_torque_nm: 500.0,
-            ..p
-        };
-        let e = bad.validate("user.roll_feedback").unwrap_err();
-        assert!(
-            e.to_string().contains("user.roll_feedback.max_torque_nm"),
-            "{e}"
-        );
-    }
 
     #[test]
     fn contact_feedforward_errors_name_the_key() {

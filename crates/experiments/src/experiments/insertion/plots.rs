@@ -9,7 +9,7 @@ use crate::plot::{render, Chart, PlotSeries};
 use crate::{Plot, Series};
 
 /// Columns of every insertion series.
-const COLUMNS: [&str; 54] = [
+const COLUMNS: [&str; 58] = [
     "t_s",
     "user_force_x_payload_n",
     "user_force_y_payload_n",
@@ -64,6 +64,10 @@ const COLUMNS: [&str; 54] = [
     "desired_wx_endpoint_rad_s",
     "desired_wy_endpoint_rad_s",
     "desired_wz_endpoint_rad_s",
+    "hand_phase",
+    "user_torque_x_payload_nm",
+    "user_torque_y_payload_nm",
+    "user_torque_z_payload_nm",
 ];
 
 /// Lug top centres in the payload frame (front, rear).
@@ -143,6 +147,10 @@ pub fn series_of(rec: &RunRecord, name: &str, every: usize) -> Series {
         row.extend_from_slice(&x.q);
         row.extend_from_slice(&x.q_des);
         row.extend_from_slice(&x.desired_twist);
+        row.push(x.phase as f64);
+        row.push(x.user_handle.torque.x);
+        row.push(x.user_handle.torque.y);
+        row.push(x.user_handle.torque.z);
         s.push(&row);
     }
     s

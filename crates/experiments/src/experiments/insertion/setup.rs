@@ -20,7 +20,7 @@ use super::params::{
 };
 use crate::registry::RunError;
 use crate::rig::{
-    self, failed, solve_ik, to_isometry, Hand, HandFrame, HandWrench, RigSpec, Tare, View,
+    self, failed, solve_ik, to_isometry, HandWrench, RigSpec, Tare, TimedPush,
 };
 
 /// The wing of a scene.
@@ -59,8 +59,33 @@ pub struct SceneParams<'a> {
     pub wing: Wing,
     /// How the plant's link 6 holds the payload (`plant.gripper`).
     pub gripper: Gripper,
-    /// The scripted operator's roll feedback (off unless set).
-    pub roll_feedback: super::params::RollFeedbackParams,
+    /// Differences between the plant and what the controller knows of it (none for the
+    /// thesis's runs; a sweep draws them from the envelope).
+    pub mismatch: Mismatch,
+}
+
+/// Differences between the true plant and the controller's model, and sensor drift.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mismatch {
+    /// Scale of every joint's true friction (the controller's compensation is unchanged).
+    pub friction_scale: f64,
+    /// The controller's payload mass over the true one.
+    pub payload_mass_factor: f64,
+    /// Offset of the controller's payload centre of mass from the true one, link-6 axes, m.
+    pub payload_com_offset_m: [f64; 3],
+    /// Sensor drift after the tare.
+    pub drift: crate::rig::SensorDrift,
+}
+
+impl Default for Mismatch {
+    fn default() -> Self {
+        Self {
+            friction_scale: 1.0,
+            payload_mass_factor: 1.0,
+            payload_com_offset_m: [0.0; 3],
+            drift: crate::rig::SensorDrift::default(),
+        }
+    }
 }
 
 /// The geometry of a built scene (for metrics and plots).
@@ -162,6 +187,7 @@ pub fn controller_config(p: &SceneParams<'_>, model: &Model) -> Result<Controlle
     c.admittance.translational = cp.translational_admittance;
     c.admittance.rotational = cp.rotational_admittance;
     c.admittance.user_gain = cp.user_gain;
+    c.admittance.user_torque_gain = (cp.user_torque_gain != cp.user_gain).then_some(cp.user_torque_gain);
     c.contact_feedforward = cp.contact_feedforward;
     for db in [&mut c.handle_deadband, &mut c.contact_deadband] {
         db.force.width = cp.force_deadband_n;
@@ -207,37 +233,6 @@ fn plant_params(p: &SceneParams<'_>, model: &Model) -> PlantParams {
     params
 }
 
-/// The chapter-3 scripted user: `force(t)` on the handle (handle axes, N), and the optional
-/// roll feedback of [`super::params::RollFeedbackParams`] (a torque about payload Z from the
-/// payload's roll against the slot).
-struct ScriptedUser<'a> {
-    force: &'a dyn Fn(f64) -> Vector3<f64>,
-    roll_feedback: super::params::RollFeedbackParams,
-    mating_inv: Isometry3<f64>,
-    dt: f64,
-    roll_prev_deg: Option<f64>,
-}
-
-impl Hand for ScriptedUser<'_> {
-    fn act(&mut self, view: &View) -> HandWrench {
-        let mut torque = Vector3::zeros();
-        if self.roll_feedback.max_torque_nm > 0.0 {
-            let r = (self.mating_inv * view.payload_world).rotation * Vector3::x();
-            let roll_deg = r.y.clamp(-1.0, 1.0).asin().to_degrees();
-            let rate = self
-                .roll_prev_deg
-                .map_or(0.0, |r0| (roll_deg - r0) / self.dt);
-            self.roll_prev_deg = Some(roll_deg);
-            torque.z = self.roll_feedback.torque_nm(roll_deg, rate);
-        }
-        HandWrench {
-            force: (self.force)(view.t),
-            torque,
-            frame: HandFrame::Handle,
-        }
-    }
-}
-
 /// The contact rig's spec of a scene (plant, controller, contact, start) and its geometry.
 pub fn rig_spec(p: &SceneParams<'_>) -> Result<(RigSpec, SceneGeometry), RunError> {
     let model = heavylift_model::load(p.robot).map_err(|e| invalid("robot", e.to_string()))?;
@@ -261,10 +256,23 @@ pub fn rig_spec(p: &SceneParams<'_>) -> Result<(RigSpec, SceneGeometry), RunErro
     let contact = ContactModel::new(Environment::new().with(solid), payload_geometry, p.contact)
         .map_err(|e| invalid("contact", e.to_string()))?;
     let t = p.timing;
+    let mut plant = plant_params(p, &model);
+    let m = &p.mismatch;
+    for s in plant.friction.scale.iter_mut() {
+        *s *= m.friction_scale;
+    }
+    let mut believed = model.payload;
+    believed.mass *= m.payload_mass_factor;
+    believed.com += Vector3::from(m.payload_com_offset_m);
+    let controller_model = if m.payload_mass_factor == 1.0 && m.payload_com_offset_m == [0.0; 3] {
+        model.clone()
+    } else {
+        model.with_payload(believed)
+    };
     let spec = RigSpec {
         plant_model: model.clone(),
-        controller_model: model.clone(),
-        plant: plant_params(p, &model),
+        controller_model,
+        plant,
         controller: controller_config(p, &model)?,
         contact: Some(contact),
         payload_in_endpoint: geometry.payload_in_endpoint,
@@ -280,6 +288,7 @@ pub fn rig_spec(p: &SceneParams<'_>) -> Result<(RigSpec, SceneGeometry), RunErro
             Tare::Never
         },
         record_physics: false,
+        sensor_drift: m.drift,
     };
     Ok((spec, geometry))
 }
@@ -353,13 +362,7 @@ pub fn run_scene(
     progress: (f64, f64),
 ) -> Result<RunRecord, RunError> {
     let (spec, geometry) = rig_spec(p)?;
-    let mut hand = ScriptedUser {
-        force: user,
-        roll_feedback: p.roll_feedback,
-        mating_inv: geometry.mating_world.inverse(),
-        dt: p.timing.control_period_s,
-        roll_prev_deg: None,
-    };
+    let mut hand = TimedPush(|t| HandWrench::handle_force(user(t)));
     let r = rig::run(spec, &mut hand, None, progress)?;
     Ok(RunRecord {
         samples: r.samples,
@@ -394,7 +397,7 @@ mod tests {
             lug_point_weight: 1.0 / 12.0,
             wing: Wing::Slotted(SlottedWingParams::default()),
             gripper: Gripper::Rigid,
-            roll_feedback: Default::default(),
+            mismatch: Mismatch::default(),
         }
     }
 

@@ -16,7 +16,9 @@ use super::params::{
     SensorParams, SuccessParams, TimingParams,
 };
 use super::plots::{self, desired_in_mating, endpoint_in_mating, Arrow};
+use super::operated::{record_nominal, EnvelopeParams, OperatedController, OperatedRun};
 use super::setup::{run_scene, RunRecord, SceneParams, Wing};
+use crate::operator::OperatorParams;
 
 use crate::metrics;
 use crate::plot::{Chart, PlotSeries};
@@ -72,10 +74,6 @@ pub struct UserParams {
     pub slide_angle_deg: f64,
     /// Ramp of every change, s. Range [0, 5].
     pub ramp_s: f64,
-    /// The operator's visual roll feedback (a user model, off by default: the thesis's
-    /// pushes are open loop).
-    #[serde(default)]
-    pub roll_feedback: super::params::RollFeedbackParams,
 }
 
 /// How the metrics are read (besides the geometric success of [`SuccessParams`]).
@@ -143,34 +141,27 @@ pub struct SlotParams {
     pub metrics: MetricParams,
     /// Extra runs reported for information (no checks).
     pub variants: VariantParams,
+    /// heavylift's insertion mode for the operated runs and sweep trials.
+    pub operated_controller: OperatedController,
+    /// The perceiving operator of the operated runs and sweep trials.
+    pub operator: OperatorParams,
+    /// What a sweep trial draws.
+    pub envelope: EnvelopeParams,
 }
 
-/// Extra runs, reported for information (never checked): the start on the other side of
-/// the slot, and randomised starts (success defined by geometry over several trials, as
-/// insertion benchmarks report it).
+/// Extra runs of the thesis's open-loop pushes, reported for information (never checked).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VariantParams {
     /// Also run the mirror image of the start (offset X, yaw and roll negated): metrics
     /// `*.mirrored`.
     pub mirrored_side: bool,
-    /// Number of randomised trials (0: none). Range [0, 100]. Metrics `trials.*`.
-    pub trials: usize,
-    /// Uniform jitter of each trial's start offset around `pose.offset_m`, ± m per payload
-    /// axis. Each in [0, 0.1].
-    pub offset_jitter_m: [f64; 3],
-    /// Uniform jitter of each trial's misalignment around `pose.misalignment_deg`, ± deg per
-    /// axis. Each in [0, 5].
-    pub misalignment_jitter_deg: [f64; 3],
 }
 
 impl Default for VariantParams {
     fn default() -> Self {
         Self {
             mirrored_side: true,
-            trials: 8,
-            offset_jitter_m: [0.03, 0.01, 0.05],
-            misalignment_jitter_deg: [0.0; 3],
         }
     }
 }
@@ -196,25 +187,6 @@ pub fn slot_payload() -> LightPayloadParams {
     let mut p = super::default_payload();
     p.lug_sampling.max_spacing_m = SLOT_LUG_SPACING_M;
     p
-}
-
-/// SplitMix64: a tiny seeded generator for the trials (a dozen lines rather than a new
-/// dependency of this crate for one use).
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [−1, 1).
-    fn symmetric(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
 }
 
 impl SlotParams {
@@ -252,10 +224,12 @@ impl SlotParams {
                 slide_force_n: 70.7,
                 slide_angle_deg: 45.0,
                 ramp_s: 0.2,
-                roll_feedback: Default::default(),
             },
             success: SuccessParams::default(),
             variants: VariantParams::default(),
+            operated_controller: OperatedController::default(),
+            operator: OperatorParams::default(),
+            envelope: EnvelopeParams::default(),
             metrics: MetricParams {
                 check_goal_time: false,
                 goal_time_s: 15.0,
@@ -293,15 +267,10 @@ impl SlotParams {
                 slide_force_n: 0.0,
                 slide_angle_deg: 45.0,
                 ramp_s: 0.2,
-                roll_feedback: Default::default(),
             },
             metrics: MetricParams {
                 check_goal_time: true,
                 ..a.metrics
-            },
-            variants: VariantParams {
-                misalignment_jitter_deg: [1.0, 1.0, 0.0],
-                ..a.variants
             },
             ..a
         }
@@ -334,7 +303,6 @@ impl SlotParams {
         in_range("user.slide_force_n", u.slide_force_n, 0.0, 1000.0)?;
         in_range("user.slide_angle_deg", u.slide_angle_deg, 0.0, 90.0)?;
         in_range("user.ramp_s", u.ramp_s, 0.0, 5.0)?;
-        u.roll_feedback.validate("user.roll_feedback")?;
         let m = &self.metrics;
         in_range("metrics.goal_time_s", m.goal_time_s, 1e-9, 120.0)?;
         in_range("metrics.jam_window_s", m.jam_window_s, 1e-3, 60.0)?;
@@ -354,27 +322,9 @@ impl SlotParams {
             1e-9,
             10.0,
         )?;
-        let v = &self.variants;
-        if v.trials > 100 {
-            return Err(invalid(
-                "variants.trials",
-                format!("{} is above 100", v.trials),
-            ));
-        }
-        for i in 0..3 {
-            in_range(
-                &format!("variants.offset_jitter_m[{i}]"),
-                v.offset_jitter_m[i],
-                0.0,
-                0.1,
-            )?;
-            in_range(
-                &format!("variants.misalignment_jitter_deg[{i}]"),
-                v.misalignment_jitter_deg[i],
-                0.0,
-                5.0,
-            )?;
-        }
+        self.operated_controller.validate()?;
+        self.operator.validate("operator")?;
+        self.envelope.validate()?;
         Ok(())
     }
 
@@ -393,7 +343,7 @@ impl SlotParams {
             lug_point_weight: self.contact_weights.lug_point_weight,
             wing: Wing::Slotted(self.wing),
             gripper: self.gripper,
-            roll_feedback: self.user.roll_feedback,
+            mismatch: Default::default(),
         }
     }
 
@@ -411,24 +361,8 @@ impl SlotParams {
         q
     }
 
-    /// The randomised trial starts (seeded by `seed`).
-    pub fn trial_poses(&self) -> Vec<PoseParams> {
-        let mut rng = SplitMix(self.seed ^ 0x5EED_1A5E_7A11_0000);
-        let v = &self.variants;
-        (0..v.trials)
-            .map(|_| {
-                let mut q = self.pose.clone();
-                for i in 0..3 {
-                    q.offset_m[i] += v.offset_jitter_m[i] * rng.symmetric();
-                    q.misalignment_deg[i] += v.misalignment_jitter_deg[i] * rng.symmetric();
-                }
-                q
-            })
-            .collect()
-    }
-
     /// Sign of the payload X direction towards the slot from `pose`.
-    fn toward(pose: &PoseParams) -> f64 {
+    pub(super) fn toward(pose: &PoseParams) -> f64 {
         if pose.offset_m[0] > 0.0 {
             -1.0
         } else {
@@ -694,7 +628,7 @@ fn max_abs_roll(r: &RunRecord) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// How a randomised trial ended, by geometry alone (lug positions against the slot).
+/// How a run ended, by geometry alone (lug positions against the slot).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TrialOutcome {
     /// Both lugs inserted together for `success.hold_s`.
@@ -728,27 +662,11 @@ impl TrialOutcome {
     }
 }
 
-/// One randomised trial: its start, outcome and forces.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrialResult {
-    /// Start offset, payload axes, m.
-    pub offset_m: [f64; 3],
-    /// Start misalignment about payload X, Y, Z, deg.
-    pub misalignment_deg: [f64; 3],
-    /// The metrics of the run.
-    pub metrics: SlotMetrics,
-    /// How it ended.
-    pub outcome: TrialOutcome,
-    /// Largest |roll| against the slot, deg.
-    pub max_abs_roll_deg: f64,
-}
-
-/// Classifies a trial run.
-pub fn trial_result(p: &SlotParams, pose: &PoseParams, r: &RunRecord) -> TrialResult {
-    let m = slot_metrics(p, r);
+/// Classifies a run from the start `pose` with metrics `m`.
+pub fn classify(p: &SlotParams, pose: &PoseParams, r: &RunRecord, m: &SlotMetrics) -> TrialOutcome {
     let front = m.front_entry_s.is_finite();
     let rear = m.rear_entry_s.is_finite();
-    let outcome = if m.inserted {
+    if m.inserted {
         TrialOutcome::Inserted
     } else if front && rear {
         TrialOutcome::EnteredNotSeated
@@ -771,148 +689,14 @@ pub fn trial_result(p: &SlotParams, pose: &PoseParams, r: &RunRecord) -> TrialRe
         } else {
             TrialOutcome::DidNotReachTheSlot
         }
-    };
-    TrialResult {
-        offset_m: pose.offset_m,
-        misalignment_deg: pose.misalignment_deg,
-        metrics: m,
-        outcome,
-        max_abs_roll_deg: max_abs_roll(r),
     }
-}
-
-/// The `trials.*` metrics and one note per trial.
-fn record_trials(out: &mut Outcome, p: &SlotParams, results: &[TrialResult]) {
-    let n = results.len();
-    let goal = p.metrics.goal_time_s;
-    let ok: Vec<&TrialResult> = results.iter().filter(|t| t.metrics.inserted).collect();
-    let times: Vec<f64> = ok.iter().map(|t| t.metrics.insertion_time_s).collect();
-    let peak: Vec<f64> = results
-        .iter()
-        .map(|t| t.metrics.max_contact_force_n)
-        .collect();
-    let sustained: Vec<f64> = results
-        .iter()
-        .map(|t| t.metrics.max_contact_force_filtered_n)
-        .collect();
-    for (k, t) in results.iter().enumerate() {
-        let m = &t.metrics;
-        let within = m.inserted && m.insertion_time_s <= goal;
-        out.flag(format!("trials.{k}.inserted"), m.inserted);
-        out.flag(format!("trials.{k}.within_goal"), within);
-        out.metric(
-            format!("trials.{k}.insertion_time_s"),
-            m.insertion_time_s,
-            "s",
-        );
-        out.metric(
-            format!("trials.{k}.peak_contact_force_n"),
-            m.max_contact_force_n,
-            "N",
-        );
-        out.metric(
-            format!("trials.{k}.sustained_contact_force_n"),
-            m.max_contact_force_filtered_n,
-            "N",
-        );
-        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
-            out.metric(format!("trials.{k}.offset_{axis}_m"), t.offset_m[i], "m");
-        }
-        for (i, axis) in ["pitch", "yaw", "roll"].iter().enumerate() {
-            out.metric(
-                format!("trials.{k}.{axis}_deg"),
-                t.misalignment_deg[i],
-                "deg",
-            );
-        }
-        let o = t.offset_m;
-        let a = t.misalignment_deg;
-        let how = match t.outcome {
-            TrialOutcome::Inserted => format!("inserted at {:.2} s", m.insertion_time_s),
-            TrialOutcome::EnteredNotSeated => format!(
-                "{} (final depth {:.1}/{:.1} mm of {:.1}, max |roll| {:.1}°)",
-                t.outcome.describe(),
-                m.front_depth_m * 1e3,
-                m.rear_depth_m * 1e3,
-                p.wing.slot_depth_m * 1e3,
-                t.max_abs_roll_deg
-            ),
-            _ => t.outcome.describe().to_string(),
-        };
-        out.notes.push(format!(
-            "trial {k}: offset [{:.3}, {:.3}, {:.3}] m, misalignment [{:.2}, {:.2}, {:.2}]°: {how}; \
-             peak / sustained ({} s mean) contact force {:.0} / {:.0} N",
-            o[0], o[1], o[2], a[0], a[1], a[2],
-            p.metrics.force_filter_s, m.max_contact_force_n, m.max_contact_force_filtered_n
-        ));
-    }
-    let count = |o: TrialOutcome| results.iter().filter(|t| t.outcome == o).count() as f64;
-    out.metric("trials.count", n as f64, "count");
-    out.metric("trials.success_rate", ok.len() as f64 / n as f64, "1");
-    out.metric(
-        "trials.within_goal_rate",
-        times.iter().filter(|t| **t <= goal).count() as f64 / n as f64,
-        "1",
-    );
-    out.metric("trials.insertion_time_s_mean", metrics::mean(&times), "s");
-    out.metric("trials.insertion_time_s_max", metrics::max(&times), "s");
-    out.metric("trials.peak_contact_force_n_max", metrics::max(&peak), "N");
-    out.metric(
-        "trials.peak_contact_force_n_mean",
-        metrics::mean(&peak),
-        "N",
-    );
-    out.metric(
-        "trials.sustained_contact_force_n_max",
-        metrics::max(&sustained),
-        "N",
-    );
-    out.metric(
-        "trials.sustained_contact_force_n_mean",
-        metrics::mean(&sustained),
-        "N",
-    );
-    out.metric(
-        "trials.failed.entered_not_seated",
-        count(TrialOutcome::EnteredNotSeated),
-        "count",
-    );
-    out.metric(
-        "trials.failed.one_lug_entered",
-        count(TrialOutcome::OneLugEntered),
-        "count",
-    );
-    out.metric(
-        "trials.failed.crossed_the_slot",
-        count(TrialOutcome::CrossedTheSlot),
-        "count",
-    );
-    out.metric(
-        "trials.failed.did_not_reach_the_slot",
-        count(TrialOutcome::DidNotReachTheSlot),
-        "count",
-    );
-    let v = &p.variants;
-    out.notes.push(format!(
-        "trials: {n} starts drawn uniformly (seed {}) within ±[{}, {}, {}] m of the start \
-         offset and ±[{}, {}, {}]° of the misalignment; success by lug geometry only; \
-         {} of {n} inserted, {} within the {goal} s goal",
-        p.seed,
-        v.offset_jitter_m[0],
-        v.offset_jitter_m[1],
-        v.offset_jitter_m[2],
-        v.misalignment_jitter_deg[0],
-        v.misalignment_jitter_deg[1],
-        v.misalignment_jitter_deg[2],
-        ok.len(),
-        times.iter().filter(|t| **t <= goal).count()
-    ));
 }
 
 /// The main run with its outcome, plus the variants' metrics.
-fn run_all(name: &str, p: &SlotParams) -> Result<(Outcome, RunRecord, Vec<TrialResult>), RunError> {
+fn run_all(name: &str, p: &SlotParams) -> Result<(Outcome, RunRecord, OperatedRun), RunError> {
     let v = &p.variants;
-    let runs = 1 + usize::from(v.mirrored_side) + v.trials;
+    // The operated pair (both sides, stopped once decided) weighs about one thesis run.
+    let runs = 2 + usize::from(v.mirrored_side);
     let span = 1.0 / runs as f64;
     let r = p.run_pose(&p.pose, (0.0, span))?;
     let mut out = outcome(name, p, &r);
@@ -928,16 +712,8 @@ fn run_all(name: &str, p: &SlotParams) -> Result<(Outcome, RunRecord, Vec<TrialR
         out.metric("max_abs_roll_deg.mirrored", max_abs_roll(&rm), "deg");
         out.flag("jammed.mirrored", m.jammed);
     }
-    let mut results = Vec::with_capacity(v.trials);
-    if v.trials > 0 {
-        for pose in p.trial_poses() {
-            let rt = p.run_pose(&pose, (k * span, span))?;
-            k += 1.0;
-            results.push(trial_result(p, &pose, &rt));
-        }
-        record_trials(&mut out, p, &results);
-    }
-    Ok((out, r, results))
+    let op = record_nominal(&mut out, p, (k * span, span))?;
+    Ok((out, r, op))
 }
 
 fn event_lines(p: &SlotParams) -> Vec<(String, f64)> {
@@ -952,7 +728,7 @@ fn event_lines(p: &SlotParams) -> Vec<(String, f64)> {
     v
 }
 
-fn depth_chart(p: &SlotParams, r: &RunRecord) -> Chart {
+pub(super) fn depth_chart(p: &SlotParams, r: &RunRecord) -> Chart {
     let st = |s: &super::setup::Sample, lug| lug_state(s, &p.payload, &p.wing, lug, &p.success);
     Chart {
         title: "Lug insertion depth (top above the wing underside) and wall margin".into(),
@@ -982,7 +758,7 @@ fn depth_chart(p: &SlotParams, r: &RunRecord) -> Chart {
     }
 }
 
-fn attitude_chart(p: &SlotParams, r: &RunRecord) -> Chart {
+pub(super) fn attitude_chart(p: &SlotParams, r: &RunRecord) -> Chart {
     Chart {
         title: "Payload attitude against the slot".into(),
         x_label: "time (s)".into(),
@@ -999,67 +775,6 @@ fn attitude_chart(p: &SlotParams, r: &RunRecord) -> Chart {
 
 /// The randomised starts by outcome: in the pitch-yaw plane when the misalignment is
 /// jittered, else in the offset across-along plane.
-fn trials_chart(p: &SlotParams, trials: &[TrialResult]) -> Chart {
-    let j = &p.variants.misalignment_jitter_deg;
-    let angles = j[0] > 0.0 || j[1] > 0.0;
-    let at = |t: &TrialResult| {
-        if angles {
-            (t.misalignment_deg[0], t.misalignment_deg[1])
-        } else {
-            (100.0 * t.offset_m[0], 100.0 * t.offset_m[2])
-        }
-    };
-    let kinds = [
-        (TrialOutcome::Inserted, "inserted"),
-        (TrialOutcome::EnteredNotSeated, "entered, not at full depth"),
-        (TrialOutcome::OneLugEntered, "one lug entered"),
-        (TrialOutcome::CrossedTheSlot, "slid past the slot"),
-        (TrialOutcome::DidNotReachTheSlot, "did not reach the slot"),
-    ];
-    let mut series: Vec<PlotSeries> = kinds
-        .iter()
-        .map(|(k, label)| {
-            PlotSeries::points(
-                &format!(
-                    "{label} ({})",
-                    trials.iter().filter(|t| t.outcome == *k).count()
-                ),
-                trials.iter().filter(|t| t.outcome == *k).map(at).collect(),
-            )
-        })
-        .filter(|s| !s.points.is_empty())
-        .collect();
-    let nominal = if angles {
-        (p.pose.misalignment_deg[0], p.pose.misalignment_deg[1])
-    } else {
-        (100.0 * p.pose.offset_m[0], 100.0 * p.pose.offset_m[2])
-    };
-    series.push(PlotSeries::points("nominal start", vec![nominal]));
-    let (x_label, y_label) = if angles {
-        (
-            "start pitch about payload X (deg)",
-            "start yaw about payload Y (deg)",
-        )
-    } else {
-        (
-            "start offset across, payload X (cm)",
-            "start offset along, payload Z (cm)",
-        )
-    };
-    Chart {
-        title: format!(
-            "{} randomised starts: {} inserted",
-            trials.len(),
-            trials.iter().filter(|t| t.metrics.inserted).count()
-        ),
-        x_label: x_label.into(),
-        y_label: y_label.into(),
-        series,
-        ..Default::default()
-    }
-}
-
-/// Figure 38: top view of the slide with force arrows.
 fn slide_plot(p: &SlotParams, r: &RunRecord) -> Plot {
     let t0 = p.user.slide_start_s;
     let t1 = t0 + p.metrics.slide_plot_s;
@@ -1134,7 +849,7 @@ pub fn run_aligned(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let mut p: SlotParams = config.typed()?;
     p.gripper = config.gripper()?;
     p.validate()?;
-    let (mut out, r, trials) = run_all("aligned-insertion", &p)?;
+    let (mut out, r, op) = run_all("aligned-insertion", &p)?;
     let k_u = p.controller.user_gain;
     let ev = event_lines(&p);
     out.plots = vec![
@@ -1180,13 +895,11 @@ pub fn run_aligned(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         ),
         plots::chart_plot("attitude.svg", "Payload attitude", &attitude_chart(&p, &r)),
     ];
-    if !trials.is_empty() {
-        out.plots.push(plots::chart_plot(
-            "trials.svg",
-            "Randomised starts by outcome (success by geometry)",
-            &trials_chart(&p, &trials),
-        ));
-    }
+    out.plots.push(plots::chart_plot(
+        "operator_lug_depth.svg",
+        "The perceiving operator from the nominal start: lug depth and wall margin",
+        &depth_chart(&p, &op.record),
+    ));
     Ok(out)
 }
 
@@ -1195,7 +908,7 @@ pub fn run_misaligned(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let mut p: SlotParams = config.typed()?;
     p.gripper = config.gripper()?;
     p.validate()?;
-    let (mut out, r, trials) = run_all("misaligned-insertion", &p)?;
+    let (mut out, r, op) = run_all("misaligned-insertion", &p)?;
     let k_u = p.controller.user_gain;
     let ev = event_lines(&p);
     out.plots = vec![
@@ -1255,13 +968,11 @@ pub fn run_misaligned(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         ),
         plots::chart_plot("attitude.svg", "Payload attitude", &attitude_chart(&p, &r)),
     ];
-    if !trials.is_empty() {
-        out.plots.push(plots::chart_plot(
-            "trials.svg",
-            "Randomised starts by outcome (success by geometry)",
-            &trials_chart(&p, &trials),
-        ));
-    }
+    out.plots.push(plots::chart_plot(
+        "operator_lug_depth.svg",
+        "The perceiving operator from the nominal start: lug depth and wall margin",
+        &depth_chart(&p, &op.record),
+    ));
     Ok(out)
 }
 
@@ -1297,12 +1008,19 @@ mod tests {
             .to_string()
             .contains("user.slide_start_s"));
         let mut p = SlotParams::aligned();
-        p.variants.trials = 101;
+        p.envelope.contact_mu = [0.4, 0.3];
         assert!(p
             .validate()
             .unwrap_err()
             .to_string()
-            .contains("variants.trials"));
+            .contains("envelope.contact_mu[1]"));
+        let mut p = SlotParams::aligned();
+        p.operator.eyes.rate_hz = 0.0;
+        assert!(p
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("operator.eyes.rate_hz"));
         let mut p = SlotParams::misaligned();
         p.success.hold_s = -1.0;
         assert!(p
@@ -1359,27 +1077,5 @@ mod tests {
         assert_eq!(first_held(&f, 3), Some(4));
         assert_eq!(first_held(&f, 5), None);
         assert_eq!(first_held(&[], 1), None);
-    }
-
-    #[test]
-    fn trials_are_seeded_and_within_the_jitter() {
-        let p = SlotParams::misaligned();
-        let a = p.trial_poses();
-        assert_eq!(a, p.trial_poses());
-        assert_eq!(a.len(), p.variants.trials);
-        let mut q = p.clone();
-        q.seed += 1;
-        assert_ne!(a, q.trial_poses());
-        for t in &a {
-            for i in 0..3 {
-                assert!(
-                    (t.offset_m[i] - p.pose.offset_m[i]).abs() <= p.variants.offset_jitter_m[i]
-                );
-                assert!(
-                    (t.misalignment_deg[i] - p.pose.misalignment_deg[i]).abs()
-                        <= p.variants.misalignment_jitter_deg[i]
-                );
-            }
-        }
     }
 }
