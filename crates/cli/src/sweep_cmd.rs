@@ -228,8 +228,7 @@ pub fn run(args: &SweepArgs) -> Result<ExitCode, String> {
             shard: None,
             set: args.set.clone(),
         };
-        let (config, outcome) =
-            sweep::trial_detail(&opts, index).map_err(|e| e.to_string())?;
+        let (config, outcome) = sweep::trial_detail(&opts, index).map_err(|e| e.to_string())?;
         if let Some(dir) = &args.out {
             heavylift_experiments::output::write_outcome(dir, &outcome, &config)
                 .map_err(|e| format!("writing {}: {e}", dir.display()))?;

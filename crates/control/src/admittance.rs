@@ -247,7 +247,10 @@ impl Admittance {
     /// targets. The law has no other state.
     pub fn reset(&mut self) {
         self.k_u = self.target.user_gain;
-        self.k_ur = self.target.user_torque_gain.unwrap_or(self.target.user_gain);
+        self.k_ur = self
+            .target
+            .user_torque_gain
+            .unwrap_or(self.target.user_gain);
         self.k_at = Vector3::from(self.target.translational);
         self.k_ar = Vector3::from(self.target.rotational);
     }

@@ -96,26 +96,25 @@ pub fn entries() -> &'static [SweepEntry] {
 
 /// The sweep entry of `name`.
 pub fn entry(name: &str) -> Result<&'static SweepEntry, RunError> {
-    entries()
-        .iter()
-        .find(|e| e.name == name)
-        .ok_or_else(|| {
-            RunError::Failed(format!(
-                "`{name}` cannot be swept; these can: {}",
-                entries()
-                    .iter()
-                    .map(|e| e.name)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ))
-        })
+    entries().iter().find(|e| e.name == name).ok_or_else(|| {
+        RunError::Failed(format!(
+            "`{name}` cannot be swept; these can: {}",
+            entries()
+                .iter()
+                .map(|e| e.name)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    })
 }
 
 /// The seed of trial `index` of a sweep with seed `seed` (SplitMix64 of both).
 pub fn trial_seed(seed: u64, index: usize) -> u64 {
-    let mut z = seed
-        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        .wrapping_add((index as u64).wrapping_add(1).wrapping_mul(0xD1B5_4A32_D192_ED03));
+    let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(
+        (index as u64)
+            .wrapping_add(1)
+            .wrapping_mul(0xD1B5_4A32_D192_ED03),
+    );
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
@@ -504,7 +503,10 @@ mod tests {
     fn wilson_interval_matches_known_values() {
         // 198/200: 0.9642-0.9973 (Wilson, z = 1.96).
         let [lo, hi] = wilson_95(198, 200);
-        assert!((lo - 0.96427).abs() < 1e-4 && (hi - 0.99725).abs() < 1e-4, "{lo} {hi}");
+        assert!(
+            (lo - 0.96427).abs() < 1e-4 && (hi - 0.99725).abs() < 1e-4,
+            "{lo} {hi}"
+        );
         let [lo, hi] = wilson_95(0, 10);
         assert!(lo == 0.0 && (hi - 0.27753).abs() < 1e-4, "{hi}");
         assert_eq!(wilson_95(0, 0), [0.0, 1.0]);
@@ -561,7 +563,12 @@ mod tests {
         };
         let part = |i: usize| SweepResult {
             shard: Some((i, 2)),
-            trials: whole.trials.iter().filter(|t| t.index % 2 == i).cloned().collect(),
+            trials: whole
+                .trials
+                .iter()
+                .filter(|t| t.index % 2 == i)
+                .cloned()
+                .collect(),
             wall_s: 1.5,
             ..whole.clone()
         };
@@ -572,7 +579,9 @@ mod tests {
         let merged = SweepResult::merge(back).unwrap();
         assert_eq!(merged.to_json(), whole.to_json());
         assert_eq!(merged.failures()["one_lug_entered"], 1);
-        assert!(SweepResult::merge(vec![part(0)]).unwrap_err().contains("missing"));
+        assert!(SweepResult::merge(vec![part(0)])
+            .unwrap_err()
+            .contains("missing"));
         assert!(SweepResult::merge(vec![part(0), part(0), part(1)])
             .unwrap_err()
             .contains("twice"));

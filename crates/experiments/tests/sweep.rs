@@ -4,7 +4,12 @@
 use heavylift_experiments::sweep::{run_sweep, SweepOptions, SweepResult};
 use serde_json::Value;
 
-fn opts(experiment: &str, trials: usize, shard: Option<(usize, usize)>, set: &[&str]) -> SweepOptions {
+fn opts(
+    experiment: &str,
+    trials: usize,
+    shard: Option<(usize, usize)>,
+    set: &[&str],
+) -> SweepOptions {
     SweepOptions {
         experiment: experiment.into(),
         trials,
@@ -30,15 +35,21 @@ fn sweeps_are_deterministic_and_three_shards_merge_into_the_whole() {
     assert_eq!(without_wall(whole.to_json()), without_wall(again.to_json()));
     let parts: Vec<SweepResult> = (0..3)
         .map(|i| {
-            let p = run_sweep(&opts("misaligned-insertion", 4, Some((i, 3)), &set), &|_| {})
-                .unwrap();
+            let p = run_sweep(
+                &opts("misaligned-insertion", 4, Some((i, 3)), &set),
+                &|_| {},
+            )
+            .unwrap();
             // Through JSON, as `heavylift sweep merge` reads the shard files.
             SweepResult::from_json(&p.to_json()).unwrap()
         })
         .collect();
     assert_eq!(parts[0].trials.len(), 2);
     let merged = SweepResult::merge(parts).unwrap();
-    assert_eq!(without_wall(merged.to_json()), without_wall(whole.to_json()));
+    assert_eq!(
+        without_wall(merged.to_json()),
+        without_wall(whole.to_json())
+    );
     // Another seed draws other trials.
     let mut other = opts("misaligned-insertion", 4, None, &set);
     other.seed = 12;
@@ -59,9 +70,18 @@ fn at_least_19_of_20(experiment: &str) {
         .trials
         .iter()
         .filter(|t| !t.outcome.success)
-        .map(|t| format!("trial {}: {:?} ({})", t.index, t.outcome.failure, t.outcome.note))
+        .map(|t| {
+            format!(
+                "trial {}: {:?} ({})",
+                t.index, t.outcome.failure, t.outcome.note
+            )
+        })
         .collect();
-    assert!(r.successes() >= 19, "{experiment}: {} of 20; {fails:?}", r.successes());
+    assert!(
+        r.successes() >= 19,
+        "{experiment}: {} of 20; {fails:?}",
+        r.successes()
+    );
 }
 
 #[test]

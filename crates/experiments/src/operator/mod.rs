@@ -207,8 +207,18 @@ impl OperatorParams {
         in_range(&k("catch_lag_m"), self.catch_lag_m, 1e-6, 0.1)?;
         in_range(&k("catch_window_m"), self.catch_window_m, 0.0, 0.05)?;
         in_range(&k("align_tolerance_m"), self.align_tolerance_m, 1e-6, 0.05)?;
-        in_range(&k("align_tolerance_deg"), self.align_tolerance_deg, 1e-6, 10.0)?;
-        in_range(&k("level_tolerance_deg"), self.level_tolerance_deg, 1e-6, 10.0)?;
+        in_range(
+            &k("align_tolerance_deg"),
+            self.align_tolerance_deg,
+            1e-6,
+            10.0,
+        )?;
+        in_range(
+            &k("level_tolerance_deg"),
+            self.level_tolerance_deg,
+            1e-6,
+            10.0,
+        )?;
         in_range(&k("dwell_s"), self.dwell_s, 0.0, 5.0)?;
         in_range(&k("approach_max_s"), self.approach_max_s, 1e-6, 60.0)?;
         in_range(&k("drop_m"), self.drop_m, 1e-6, 0.05)?;
@@ -521,8 +531,8 @@ impl Operator {
                 );
                 // Felt: the push no longer moves it (less than half the free speed).
                 let free_speed = p.press_force_n * self.feel.translational_m_s_per_n;
-                let touching = depth[0].max(depth[1]) > -0.5 * p.standoff_m
-                    && e.mid_rate.y < 0.5 * free_speed;
+                let touching =
+                    depth[0].max(depth[1]) > -0.5 * p.standoff_m && e.mid_rate.y < 0.5 * free_speed;
                 if both_in {
                     self.enter(Phase::PushIn, t);
                 } else if self.held(touching, t) || t - self.phase_since > p.stuck_s {
@@ -596,8 +606,7 @@ impl Operator {
             }
             Phase::PushIn => {
                 f = Vector3::new(-mid.x * self.kp, p.insert_force_n, 0.0);
-                let seated =
-                    (0..2).all(|i| depth[i] > task.seat_depth_m[i] - p.seat_tolerance_m);
+                let seated = (0..2).all(|i| depth[i] > task.seat_depth_m[i] - p.seat_tolerance_m);
                 if self.held(seated, t) {
                     if p.forward_force_n > 0.0 {
                         self.enter(Phase::Forward, t);
@@ -671,7 +680,12 @@ impl Operator {
     }
 
     /// Bounds, rate-limits and expresses the push in the base frame.
-    fn emit(&mut self, f_slot: Vector3<f64>, tau_slot: Vector3<f64>, s: &Perception) -> AppliedWrench {
+    fn emit(
+        &mut self,
+        f_slot: Vector3<f64>,
+        tau_slot: Vector3<f64>,
+        s: &Perception,
+    ) -> AppliedWrench {
         let p = self.p;
         let clamp = |v: Vector3<f64>, m: f64| {
             let n = v.norm();
@@ -722,7 +736,9 @@ impl PerceivingHand {
 
 impl Hand for PerceivingHand {
     fn act(&mut self, view: &View) -> HandWrench {
-        let s = self.eyes.perceive(view.t, &view.payload_world, self.applied);
+        let s = self
+            .eyes
+            .perceive(view.t, &view.payload_world, self.applied);
         self.applied = self.operator.step(&s);
         HandWrench::base(self.applied.force, self.applied.torque)
     }
@@ -731,7 +747,6 @@ impl Hand for PerceivingHand {
         self.operator.phase().index()
     }
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -861,8 +876,11 @@ mod tests {
 
     #[test]
     fn crossover_is_bounded_by_the_delay() {
-        let mut p = OperatorParams::default();
-        p.crossover_rad_s = 5.0; // above 1/(0.2 + 0.1) s
+        // Above 1/(0.2 + 0.1) s.
+        let p = OperatorParams {
+            crossover_rad_s: 5.0,
+            ..OperatorParams::default()
+        };
         let e = p.validate("operator").unwrap_err().to_string();
         assert!(e.contains("operator.crossover_rad_s"), "{e}");
     }

@@ -88,9 +88,10 @@
 //! through the rotational admittance (the wall force acts 0.53 m above the contact sensor),
 //! which 3.3.3 notes cannot be corrected with open-loop inputs.
 //!
-//! # Robustness over randomised starts: the options, and why the defaults stay
-//! `variants.trials` jitters the start (±3 cm across, ±1 cm up, ±5 cm along; misaligned also
-//! ±1° pitch/yaw). Measured success rates (`trials.success_rate`, N = 8; N = 32 in brackets)
+//! # The open-loop pushes over randomised starts (round 2): the options, and why the thesis's defaults stay
+//! Round 2 jittered the open-loop start (±3 cm across, ±1 cm up, ±5 cm along; misaligned also
+//! ±1° pitch/yaw; the `variants.trials` of that round, replaced by `heavylift sweep` and the
+//! perceiving operator, see "Robust insertion" below). Measured success rates (N = 8; N = 32 in brackets)
 //! and the effect on the flat-wing experiments, with the thesis's defaults and each option
 //! alone:
 //!
@@ -120,8 +121,24 @@
 //! makes force-impact settle 3.7× faster and level, adds 4 % to the spiral's frictionless
 //! area (the check's margin goes from 0.4 % to 4.5 %) and inserts the aligned payload from
 //! both sides of the slot (`inserted.mirrored`), at the cost of the misaligned corner
-//! catch: `--set controller.contact_feedforward.enabled=true`. (d) is
-//! `user.roll_feedback`. Both are off by default and documented in the TOMLs.
+//! catch: `--set controller.contact_feedforward.enabled=true`. (d) was a scripted roll loop
+//! (removed with the open-loop trials).
+//!
+//! # Robust insertion: the perceiving operator
+//! The open-loop pushes stay the thesis's replication (unchanged checks). A person at the
+//! handle does not push open loop: [`operated`] runs the same scene with the perceiving
+//! operator ([`crate::operator`]: it sees the payload and the slot noisy, 0.2 s late, at
+//! 10 Hz, and feels its own push, ≤ 200 N, ≤ 60 N·m) and heavylift's insertion mode for
+//! that operator (`[operated_controller]`): the wrist carries the contact load (option (a)
+//! above: with a person closing the loop on the lugs' position, the soft roll that made the
+//! open-loop corner catch is only a disturbance) and the handle torque has its own gain
+//! `k_U,r = 15` (60 N·m turns the payload 3.6°/s instead of 1.2°/s; the contact admittance
+//! `K_Ar` and its stability bound are unchanged). The metrics `operator.*` are the nominal
+//! start on both sides; `heavylift sweep aligned-insertion | misaligned-insertion` draws
+//! trials from the `[envelope]` (issue 13's defaults: ±10 cm across and along, ±3 cm up,
+//! ±5° about every axis, either side, joint friction ×0.7-1.3, contact μ 0.2-0.45, sensor
+//! noise and post-tare drift, ±10 % / ±2 cm payload model error, operator delay
+//! 0.15-0.35 s). The figures are in the README's results table.
 
 pub mod force_impact;
 pub mod geometry;

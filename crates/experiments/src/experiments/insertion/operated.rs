@@ -27,9 +27,7 @@ use super::geometry::{lug_state, Lug};
 use super::params::{in_range, PoseParams, SensorParams};
 use super::setup::{misalignment_rotation, rig_spec, Mismatch, RunRecord, Sample};
 use super::slot::{slot_metrics, SlotMetrics, SlotParams, TrialOutcome as Geometric};
-use crate::operator::{
-    Eyes, EyesParams, Feel, Operator, PerceivingHand, Phase, TaskKnowledge,
-};
+use crate::operator::{Eyes, EyesParams, Feel, Operator, PerceivingHand, Phase, TaskKnowledge};
 use crate::registry::RunError;
 use crate::rig::{self, SensorDrift};
 use crate::sweep::TrialOutcome;
@@ -111,7 +109,12 @@ impl EnvelopeParams {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ConfigError> {
         for i in 0..3 {
-            in_range(&format!("envelope.offset_m[{i}]"), self.offset_m[i], 0.0, 0.3)?;
+            in_range(
+                &format!("envelope.offset_m[{i}]"),
+                self.offset_m[i],
+                0.0,
+                0.3,
+            )?;
             in_range(
                 &format!("envelope.misalignment_deg[{i}]"),
                 self.misalignment_deg[i],
@@ -126,8 +129,18 @@ impl EnvelopeParams {
         range_ok("envelope.torque_noise_nm", self.torque_noise_nm, 0.0, 100.0)?;
         in_range("envelope.force_drift_n", self.force_drift_n, 0.0, 100.0)?;
         in_range("envelope.torque_drift_nm", self.torque_drift_nm, 0.0, 100.0)?;
-        in_range("envelope.payload_mass_error", self.payload_mass_error, 0.0, 0.5)?;
-        in_range("envelope.payload_com_error_m", self.payload_com_error_m, 0.0, 0.2)?;
+        in_range(
+            "envelope.payload_mass_error",
+            self.payload_mass_error,
+            0.0,
+            0.5,
+        )?;
+        in_range(
+            "envelope.payload_com_error_m",
+            self.payload_com_error_m,
+            0.0,
+            0.2,
+        )?;
         range_ok("envelope.operator_delay_s", self.operator_delay_s, 0.0, 1.0)?;
         in_range("envelope.max_duration_s", self.max_duration_s, 1e-3, 120.0)?;
         in_range("envelope.seated_check_s", self.seated_check_s, 0.0, 10.0)
@@ -228,11 +241,7 @@ impl Case {
         )))
     }
 
-    fn draw_once(
-        p: &SlotParams,
-        rng: &mut ChaCha8Rng,
-        seed: u64,
-    ) -> (Self, BTreeMap<String, f64>) {
+    fn draw_once(p: &SlotParams, rng: &mut ChaCha8Rng, seed: u64) -> (Self, BTreeMap<String, f64>) {
         let env = &p.envelope;
         // Every draw takes one number from the stream whatever its width, so that changing
         // one range of the envelope leaves the other draws of a trial as they were.
@@ -360,11 +369,7 @@ fn highest_lug_corner(p: &SlotParams, pose: &PoseParams) -> f64 {
     ] {
         for sx in [-1.0, 1.0] {
             for sz in [-1.0, 1.0] {
-                let c = Point3::new(
-                    sx * 0.5 * w,
-                    pl.lug_top_y(),
-                    z + sz * 0.5 * pl.lug_length_m,
-                );
+                let c = Point3::new(sx * 0.5 * w, pl.lug_top_y(), z + sz * 0.5 * pl.lug_length_m);
                 top = top.max((rel * c).y);
             }
         }
@@ -499,7 +504,7 @@ pub fn run_case(
         failure: failure.map(String::from),
         insertion_time_s: metrics
             .inserted
-            .then(|| metrics.insertion_time_s - p.operator.start_s),
+            .then_some(metrics.insertion_time_s - p.operator.start_s),
         peak_contact_force_n: peak,
         sustained_contact_force_n: metrics.max_contact_force_filtered_n,
         start_plane: [case.pose.offset_m[0], case.pose.offset_m[1]],
@@ -558,7 +563,11 @@ pub fn record_nominal(
         );
         out.notes.push(format!(
             "operator{}: {}; {}",
-            if suffix.is_empty() { "" } else { " (mirrored start)" },
+            if suffix.is_empty() {
+                ""
+            } else {
+                " (mirrored start)"
+            },
             o.failure.as_deref().unwrap_or("inserted and seated"),
             o.note
         ));
@@ -609,7 +618,8 @@ pub fn trial_detail(config: &ExperimentConfig, seed: u64) -> Result<Outcome, Run
         o.failure.as_deref().unwrap_or("inserted and seated"),
         o.note
     ));
-    out.series.push(super::plots::series_of(&r.record, "trial", 10));
+    out.series
+        .push(super::plots::series_of(&r.record, "trial", 10));
     out.plots.push(super::plots::chart_plot(
         "lug_depth.svg",
         "Lug depth and wall margin",

@@ -292,7 +292,12 @@ impl ControllerParams {
             1e-3,
         )?;
         in_range("controller.user_gain", self.user_gain, 0.0, 100.0)?;
-        in_range("controller.user_torque_gain", self.user_torque_gain, 0.0, 100.0)?;
+        in_range(
+            "controller.user_torque_gain",
+            self.user_torque_gain,
+            0.0,
+            100.0,
+        )?;
         in_range(
             "controller.force_deadband_n",
             self.force_deadband_n,
@@ -313,7 +318,6 @@ impl ControllerParams {
         })
     }
 }
-
 
 /// Sensor imperfections of the plant (all zero: assumption 2 of 3.1, noise-free sensors).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

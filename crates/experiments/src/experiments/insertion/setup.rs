@@ -19,9 +19,7 @@ use super::params::{
     TimingParams,
 };
 use crate::registry::RunError;
-use crate::rig::{
-    self, failed, solve_ik, to_isometry, HandWrench, RigSpec, Tare, TimedPush,
-};
+use crate::rig::{self, failed, solve_ik, to_isometry, HandWrench, RigSpec, Tare, TimedPush};
 
 /// The wing of a scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -187,7 +185,8 @@ pub fn controller_config(p: &SceneParams<'_>, model: &Model) -> Result<Controlle
     c.admittance.translational = cp.translational_admittance;
     c.admittance.rotational = cp.rotational_admittance;
     c.admittance.user_gain = cp.user_gain;
-    c.admittance.user_torque_gain = (cp.user_torque_gain != cp.user_gain).then_some(cp.user_torque_gain);
+    c.admittance.user_torque_gain =
+        (cp.user_torque_gain != cp.user_gain).then_some(cp.user_torque_gain);
     c.contact_feedforward = cp.contact_feedforward;
     for db in [&mut c.handle_deadband, &mut c.contact_deadband] {
         db.force.width = cp.force_deadband_n;

@@ -11,12 +11,12 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::geometry::{attitude_deg, lug_state, Lug};
+use super::operated::{record_nominal, EnvelopeParams, OperatedController, OperatedRun};
 use super::params::{
     in_range, invalid, ramp, ContactWeightParams, ControllerParams, FrictionParams, PoseParams,
     SensorParams, SuccessParams, TimingParams,
 };
 use super::plots::{self, desired_in_mating, endpoint_in_mating, Arrow};
-use super::operated::{record_nominal, EnvelopeParams, OperatedController, OperatedRun};
 use super::setup::{run_scene, RunRecord, SceneParams, Wing};
 use crate::operator::OperatorParams;
 
