@@ -138,7 +138,29 @@
 //! trials from the `[envelope]` (issue 13's defaults: ±10 cm across and along, ±3 cm up,
 //! ±5° about every axis, either side, joint friction ×0.7-1.3, contact μ 0.2-0.45, sensor
 //! noise and post-tare drift, ±10 % / ±2 cm payload model error, operator delay
-//! 0.15-0.35 s). The figures are in the README's results table.
+//! 0.15-0.35 s).
+//!
+//! What each change does with the operator in the loop (misaligned-insertion, `heavylift
+//! sweep --trials 40 --seed 11`, the same 40 drawn trials each; release):
+//!
+//! | insertion mode | success | failures | p95 time | peak force max |
+//! |---|---|---|---|---|
+//! | thesis law (no contact feed-forward, `k_U,r = k_U = 5`) | 28/40 | 9 entered not seated, 1 fell out, 1 one lug, 1 missed the slot | 14.5 s | 1363 N |
+//! | contact feed-forward only (`k_U,r = 5`) | 39/40 | 1 entered not seated | 13.7 s | 963 N |
+//! | `k_U,r = 15` only (no feed-forward) | 40/40 | — | 12.7 s | 1437 N |
+//! | both (the default of `[operated_controller]`) | 40/40 | — | 12.7 s | 1036 N |
+//!
+//! Either change alone removes most failures of the thesis's law: the feed-forward keeps the
+//! wrist from rolling under the slot's friction (the "entered, not seated" failures: the
+//! payload rolled in the slot and wedged), the torque gain lets the operator turn the caught
+//! payload about its lug before the stuck timer backs it off. Together they succeed as often
+//! as the torque gain alone with a 28 % lower peak force (the feed-forward's share), and are
+//! kept. Not measured this round: the
+//! compliance centre placed at the lugs, an integral in insertion mode, a non-diagonal
+//! (Schimmels-Peshkin) admittance. Over N = 200 (seed 11): misaligned 199/200 (Wilson 95 %
+//! 97.2-99.9 %; the failure: entered, not seated; p95 13.6 s, peak force 1209 N against the
+//! 2500 N limit), aligned 199/200 (one fell out; p95 12.6 s), both start sides; see the
+//! README's "Randomised sweeps".
 
 pub mod force_impact;
 pub mod geometry;
