@@ -124,7 +124,7 @@ pub enum Start {
     #[default]
     Nominal,
     /// A start drawn (with the seed) from the experiment's randomised-start envelope
-    /// (`variants.offset_jitter_m` / `misalignment_jitter_deg` of the slot insertions,
+    /// (the `[envelope]` of the slot insertions, as `heavylift sweep` draws a trial;
     /// `trials.*_jitter_m` of the AdeptOne insertion). Scenarios without an envelope start
     /// at the nominal pose.
     Random,
@@ -683,11 +683,11 @@ fn build_slot(spec: &ScenarioSpec, config: ExperimentConfig) -> Result<Rig, Stat
     p.validate()?;
     let pose = match spec.start {
         Start::Nominal => p.pose.clone(),
-        Start::Random => {
-            let mut q = p.clone();
-            q.variants.trials = 1;
-            q.trial_poses().pop().unwrap_or_else(|| p.pose.clone())
-        }
+        // A start drawn from the experiment's sweep envelope (PLAN §4: the station's random
+        // starts reuse the sweep's), seeded by the experiment's seed.
+        Start::Random => insertion::operated::Case::draw(&p, p.seed)
+            .map(|(case, _)| case.pose)
+            .unwrap_or_else(|_| p.pose.clone()),
     };
     let scene = p.scene(&pose);
     let (payload, wing, success) = (p.payload, p.wing, p.success);
