@@ -383,7 +383,7 @@ fn run_one(
         lug_point_weight: fi.contact_weights.lug_point_weight,
         wing: Wing::Flat(fi.wing),
         gripper: fi.gripper,
-        roll_feedback: Default::default(),
+        mismatch: Default::default(),
     };
     let r = p.realism;
     let drift = f.friction_drift_per_s;
