@@ -364,29 +364,15 @@ impl Rig {
     /// Builds the plant and the controller of `spec` (the spec's contact model moves into
     /// the plant).
     pub fn new(spec: RigSpec) -> Result<Self, RunError> {
-        let model = spec.plant_model;
-        let n = model.dof();
-        let mut plant = Plant::new(
-            model.clone(),
+        let (plant, ctrl, meas, cmd) = activated_plant_and_controller(
+            spec.plant_model,
             spec.plant,
             spec.contact,
             spec.payload_in_endpoint,
-        )
-        .map_err(|e| failed("plant", e))?;
-        plant
-            .set_state(&spec.q0, &vec![0.0; n])
-            .map_err(|e| failed("initial state", e))?;
-        let hold = plant.hold_torques();
-        plant.preset_motor_torques(hold.as_slice());
-
-        let load_cells = spec.controller.actuation.load_cells();
-        let mut ctrl = Controller::configure(spec.controller_model, spec.controller)
-            .map_err(|e| failed("controller", e))?;
-        let mut meas = Measurements::new(&model, load_cells);
-        let cmd = Commands::new(&model);
-        plant.read(&mut meas);
-        ctrl.activate(&meas)
-            .map_err(|e| failed("controller activation", e))?;
+            &spec.q0,
+            spec.controller_model,
+            spec.controller,
+        )?;
         let mut rig = Self::from_parts(
             plant,
             ctrl,
@@ -725,4 +711,41 @@ fn joints(v: &[f64]) -> [f64; 6] {
         *x = *y;
     }
     a
+}
+
+/// The plant at rest at `q0` with its motors preset to the holding torques, and the
+/// controller activated on the plant's first reading, with their buffers: where
+/// [`Rig::new`] and a caller that drives the loop itself
+/// (`insertion::setup::build_scene`, the fault campaign) both start.
+pub(crate) fn activated_plant_and_controller(
+    plant_model: Model,
+    plant_params: PlantParams,
+    contact: Option<ContactModel>,
+    payload_in_endpoint: Isometry3<f64>,
+    q0: &[f64],
+    controller_model: Model,
+    controller: ControllerConfig,
+) -> Result<(Plant, Controller, Measurements, Commands), RunError> {
+    let n = plant_model.dof();
+    let mut plant = Plant::new(
+        plant_model.clone(),
+        plant_params,
+        contact,
+        payload_in_endpoint,
+    )
+    .map_err(|e| failed("plant", e))?;
+    plant
+        .set_state(q0, &vec![0.0; n])
+        .map_err(|e| failed("initial state", e))?;
+    let hold = plant.hold_torques();
+    plant.preset_motor_torques(hold.as_slice());
+    let load_cells = controller.actuation.load_cells();
+    let mut ctrl =
+        Controller::configure(controller_model, controller).map_err(|e| failed("controller", e))?;
+    let mut meas = Measurements::new(&plant_model, load_cells);
+    let cmd = Commands::new(&plant_model);
+    plant.read(&mut meas);
+    ctrl.activate(&meas)
+        .map_err(|e| failed("controller activation", e))?;
+    Ok((plant, ctrl, meas, cmd))
 }

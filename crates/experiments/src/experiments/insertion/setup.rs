@@ -6,7 +6,7 @@ use heavylift_control::config::ControllerConfig;
 use heavylift_control::mode::Mode;
 use heavylift_control::Controller;
 use heavylift_identify::feedforward::FeedForward;
-use heavylift_model::io::{Commands, Hardware, Measurements};
+use heavylift_model::io::{Commands, Measurements};
 use heavylift_model::{jacobians, Data, Model};
 use heavylift_sim::scenes::{FlatWingParams, LightPayloadParams, SlottedWingParams};
 use heavylift_sim::{
@@ -321,28 +321,16 @@ pub fn build_scene(
 ) -> Result<Scene, RunError> {
     let (mut spec, geometry) = rig_spec(p)?;
     adjust(&mut spec.controller, &mut spec.plant);
-    let model = spec.plant_model;
-    let n = model.dof();
-    let mut plant = Plant::new(
-        model.clone(),
+    let model = spec.plant_model.clone();
+    let (plant, ctrl, meas, cmd) = crate::rig::activated_plant_and_controller(
+        spec.plant_model,
         spec.plant,
         spec.contact,
         spec.payload_in_endpoint,
-    )
-    .map_err(|e| failed("plant", e))?;
-    plant
-        .set_state(&spec.q0, &vec![0.0; n])
-        .map_err(|e| failed("initial state", e))?;
-    let hold = plant.hold_torques();
-    plant.preset_motor_torques(hold.as_slice());
-    let load_cells = spec.controller.actuation.load_cells();
-    let mut ctrl = Controller::configure(spec.controller_model, spec.controller)
-        .map_err(|e| failed("controller", e))?;
-    let mut meas = Measurements::new(&model, load_cells);
-    let cmd = Commands::new(&model);
-    plant.read(&mut meas);
-    ctrl.activate(&meas)
-        .map_err(|e| failed("controller activation", e))?;
+        &spec.q0,
+        spec.controller_model,
+        spec.controller,
+    )?;
     Ok(Scene {
         model,
         plant,
