@@ -261,6 +261,8 @@ window.addEventListener("keydown", (ev) => {
   if (ev.repeat) return;
   if (ev.code === "Space" || ev.code === "Escape") { ev.preventDefault(); estop(); }
   else if (ev.code === "Enter") acknowledge();
+  else if (ev.code === "Digit1") sendInput({ stop: "category1" });
+  else if (ev.code === "Digit2") sendInput({ stop: "category2" });
   else if (ev.code === "KeyT") sendInput({ tare: true });
   else if (ev.code === "KeyM") toggleMode();
   else if (ev.code === "KeyP") togglePause();
@@ -351,6 +353,9 @@ $("b-insertion").onclick = () => setMode("insertion");
 $("b-tare").onclick = () => sendInput({ tare: true });
 $("b-ack").onclick = acknowledge;
 $("b-estop").onclick = estop;
+$("b-stop1").onclick = () => sendInput({ stop: "category1" });
+$("b-stop2").onclick = () => sendInput({ stop: "category2" });
+$("b-release").onclick = () => sendInput({ stop: "release" });
 $("b-pause").onclick = togglePause;
 $("reset").onclick = async () => {
   const body = { name: $("scenario").value, start: $("start").value };
@@ -487,11 +492,17 @@ function onState(s) {
   updateScene3(s);
   const sup = s.supervisor, st = s.status;
   $("words").textContent = sup.words;
-  const bad = sup.estop || sup.safe_action === "brake" || s.error;
-  const warn = sup.safe_action === "hold" || sup.watchdog || s.mode_refused || sup.warning;
+  const bad = sup.estop || sup.safe_action === "brake" || sup.safe_state === "braked" || s.error;
+  const warn = sup.stop || (sup.safe_state && sup.safe_state !== "normal") || sup.safety_event ||
+    sup.safe_action === "hold" || sup.watchdog || s.mode_refused || sup.warning;
   $("supervisor").className = "card " + (bad ? "state-bad" : warn ? "state-warn" : "state-ok");
   $("mode").textContent = s.mode + (s.mode !== s.mode_requested ? ` (requested ${s.mode_requested})` : "");
   $("refused").textContent = s.mode_refused ? `refused: ${s.mode_refused}` : "";
+  $("safe-state").textContent = (sup.safe_state || "—") + (sup.safety_event ? ` · ${sup.safety_event}` : "");
+  const sf = sup.safety;
+  $("sup-force").textContent = sf ? `contact ${sf.contact_force_n.toFixed(0)} N · joint side ` +
+    (sf.joint_channel_valid ? `${sf.joint_force_n.toFixed(0)} ± ${sf.joint_force_bound_n.toFixed(0)} N` : "—") +
+    ` · limit ${sf.force_limit_n.toFixed(0)} N` : "—";
   $("fault").textContent = sup.fault || "none";
   $("watchdog").textContent = sup.watchdog || "none";
   $("limits").textContent = s.limits.length ? s.limits.join(", ") : "none";

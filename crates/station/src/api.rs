@@ -18,6 +18,7 @@
 //! Frames: `*_base` vectors are in the robot's base frame; the handle wrench is in the
 //! handle frame unless `frame = "base"`; poses are 4×4 row-major base-frame matrices.
 
+use heavylift_control::supervisor::SafetyStatus;
 use heavylift_control::Mode;
 use serde::{Deserialize, Serialize};
 
@@ -89,10 +90,20 @@ pub struct InputRequest {
     pub mode: Option<Mode>,
     /// Zero both force sensors (payload free, handle untouched).
     pub tare: bool,
-    /// Acknowledge: clears a latched fault or watchdog event, and releases an e-stop
-    /// (the controller restarts from the measured state).
+    /// Acknowledge: releases the station's stop buttons and, in the same control period,
+    /// asks the controller to clear what is latched (a fault, a watchdog event, the
+    /// supervisor's stop or over-force event). The controller's rules decide
+    /// (`heavylift_control::supervisor`, "Acknowledge"): valid measurements, the force
+    /// below the relief level after an over-force, an encoder jump confirmed; a refusal is
+    /// in `supervisor.ack_refused`, in words. An accepted acknowledge restarts from where
+    /// the arm is (`q_des := q`); the joystick must be moved anew.
     pub acknowledge: bool,
-    /// Emergency stop: brakes on, motors off, until acknowledged.
+    /// Press a stop button (latched until `stop: "release"` or `acknowledge`): emergency
+    /// stop category 0 or 1, or the protective stop (category 2). An e-stop overrides a
+    /// protective stop; category 0 overrides category 1.
+    pub stop: Option<StopRequest>,
+    /// Shorthand for `stop: "category0"` (the page's E-STOP button): brakes on, motors
+    /// off, until acknowledged.
     pub estop: bool,
     /// How long the joystick and handle values hold without a new message, s. Range
     /// (0, 60]. Default 0.5.
@@ -148,6 +159,12 @@ impl InputRequest {
             check_all("handle.force_n", &h.force_n, MAX_FORCE_N, "N")?;
             check_all("handle.torque_nm", &h.torque_nm, MAX_TORQUE_NM, "N·m")?;
         }
+        if self.estop && self.stop == Some(StopRequest::Release) {
+            return Err(StationError::invalid(
+                "stop",
+                "`estop: true` presses the e-stop and `stop: \"release\"` releases it: send one",
+            ));
+        }
         if let Some(s) = self.hold_s {
             if !(s.is_finite() && s > 0.0 && s <= MAX_HOLD_S) {
                 return Err(StationError::invalid(
@@ -158,6 +175,24 @@ impl InputRequest {
         }
         Ok(())
     }
+}
+
+/// A stop button of the station, mapped to the controller's maintained stop inputs
+/// (`heavylift_control::OperatorInput::{emergency_stop, protective_stop}`; IEC 60204-1
+/// stop categories).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopRequest {
+    /// Emergency stop, category 0: brakes now, motor torque zero.
+    Category0,
+    /// Emergency stop, category 1: the motion ramps down within the controller's
+    /// `supervisor.stops.ramp_s` (inside the joint limits), then brakes.
+    Category1,
+    /// Protective stop, category 2: the motion ramps down, then the arm holds its position
+    /// with power on.
+    Category2,
+    /// Release every stop button (what the controller latched stays until acknowledged).
+    Release,
 }
 
 /// `POST /api/scenario`: start (or restart) a scenario.
@@ -226,13 +261,27 @@ pub struct ContactMsg {
     pub force_base_n: [f64; 3],
 }
 
-/// The supervisor: lifecycle, safe state, faults, in plain words.
+/// The supervisor: lifecycle, stops, safe state, faults, in plain words.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Supervisor {
     /// `active` or `inactive`.
     pub lifecycle: String,
-    /// The e-stop is engaged (brakes on, motors off) until acknowledged.
+    /// An emergency-stop button (category 0 or 1) is engaged.
     pub estop: bool,
+    /// The stop button engaged: `category0`, `category1`, `category2` (protective), or
+    /// none.
+    pub stop: Option<StopRequest>,
+    /// The controller's safe state: `normal`, `stopping (category 1)`, `stopping
+    /// (category 2)`, `braked`, `holding` or `relieving`.
+    pub safe_state: String,
+    /// What the supervisor latched (an e-stop, a protective stop, an over-force), in
+    /// words; cleared by an accepted acknowledge.
+    pub safety_event: Option<String>,
+    /// Why the last acknowledge was refused, in words.
+    pub ack_refused: Option<String>,
+    /// The supervisor's numbers (forces on both channels, the limit, the cross-check), as
+    /// the controller reports them.
+    pub safety: SafetyStatus,
     /// `none`, `hold` or `brake`.
     pub safe_action: String,
     /// The latched fault, in words.

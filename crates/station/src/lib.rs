@@ -20,7 +20,8 @@
 //!   `heavylift-experiments` (scene, start pose, controller settings, `--set` overrides);
 //!   [`task`] and [`adept`]: success detection and the score line with the experiments'
 //!   definitions.
-//! * [`session`]: one run stepped a control period at a time; inputs, e-stop, live
+//! * [`session`]: one run stepped a control period at a time; inputs, the stop buttons
+//!   (e-stop category 0/1, protective stop: the controller's supervisor stops), live
 //!   parameters ([`live`]: the same keys and errors as `--set`, applied bumplessly).
 //! * [`realtime`]: the dedicated thread, its period accounting (jitter, overruns, worst
 //!   update) and the speed factor.

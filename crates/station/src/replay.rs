@@ -20,7 +20,9 @@ use crate::realtime::{Published, PUBLISH_PERIOD};
 use crate::record::Recording;
 use crate::scenario::pose16;
 use crate::server::{ReplayExtent, SceneMsg};
-use crate::session::{quat, skeleton};
+use crate::session::{
+    quat, safe_state_of_code, safe_state_words, skeleton, stop_of_code, stop_words,
+};
 use crate::task::ScenarioStatus;
 use crate::StationError;
 
@@ -82,6 +84,9 @@ struct Cols {
     t: usize,
     mode: usize,
     estop: usize,
+    /// `stop_button` and `safe_state` (recordings made before the supervisor's stops
+    /// have neither).
+    stop: Option<(usize, usize)>,
     safe: usize,
     fault: usize,
     watchdog: usize,
@@ -127,6 +132,7 @@ impl Cols {
             t: c("t_s")?,
             mode: c("insertion_mode")?,
             estop: c("estop")?,
+            stop: r.column("stop_button").zip(r.column("safe_state")),
             safe: c("safe_action")?,
             fault: c("fault")?,
             watchdog: c("watchdog")?,
@@ -208,6 +214,10 @@ impl Player {
         let hf = Vector3::new(r[c.handle], r[c.handle + 1], r[c.handle + 2]);
         let cf = Vector3::new(r[c.contact], r[c.contact + 1], r[c.contact + 2]);
         let estop = r[c.estop] != 0.0;
+        let (stop, safe_state) = match c.stop {
+            Some((b, s)) => (stop_of_code(r[b]), Some(safe_state_of_code(r[s]))),
+            None => (None, None),
+        };
         let safe = match r[c.safe] as i64 {
             1 => "hold",
             2 => "brake",
@@ -234,18 +244,29 @@ impl Player {
             },
             mode_refused: None,
             supervisor: Supervisor {
-                lifecycle: if estop { "inactive" } else { "active" }.into(),
+                lifecycle: "active".into(),
                 estop,
+                stop,
+                safe_state: safe_state
+                    .map(|s| safe_state_words(s).to_string())
+                    .unwrap_or_default(),
                 safe_action: safe.into(),
                 fault: (r[c.fault] != 0.0).then(|| "a fault was latched".into()),
                 watchdog: (r[c.watchdog] != 0.0).then(|| "the watchdog was latched".into()),
                 warning: None,
+                safety_event: None,
+                ack_refused: None,
+                safety: Default::default(),
                 words: format!(
                     "Replay of {} at {:.1}/{:.1} s{}",
                     self.rec.dir.display(),
                     t,
                     self.duration,
-                    if estop { " (E-STOP engaged here)" } else { "" }
+                    match stop {
+                        Some(b) => format!(" ({} engaged here)", stop_words(Some(b))),
+                        None if estop => " (E-STOP engaged here)".to_string(),
+                        None => String::new(),
+                    }
                 ),
             },
             q,

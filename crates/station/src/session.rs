@@ -11,18 +11,29 @@
 //! Input semantics ([`crate::api::InputRequest`]): the joystick and the handle hold for
 //! `hold_s` of wall time after the message that set them and then return to zero (a
 //! closed page or a lost connection stops the arm); the mode request persists; tare and
-//! acknowledge are edges. The e-stop deactivates the controller (brakes on, zero motor
-//! torque, [`heavylift_control::Controller::deactivate`]); acknowledge re-activates it from
-//! the measured state (bumpless: `q_des := q`) and clears latched faults.
+//! acknowledge are edges. The stop buttons latch (like a mushroom button) and drive the
+//! controller's maintained stop inputs every period: the e-stop category 0 or 1
+//! (`OperatorInput::emergency_stop`) and the protective stop, category 2
+//! (`OperatorInput::protective_stop`). The controller's supervisor does the stopping:
+//! category 0 brakes now, category 1 ramps the motion down and then brakes, category 2 ramps
+//! down and holds with power. Pressing a stop also drops the joystick (it must be moved
+//! anew after the restart: a reset does not restart motion by itself). Acknowledge releases
+//! the buttons and raises the controller's acknowledge in the same period; the controller
+//! clears what it latched under its rules (valid measurements, force below the relief
+//! level, an encoder jump confirmed) and restarts from the measured state (bumpless:
+//! `q_des := q`), or says why not ([`crate::api::Supervisor::ack_refused`]).
 
+use heavylift_control::supervisor::{
+    AckRefusal, EStop, ForceChannel, SafeState, SafetyEvent, StopCategory,
+};
 use heavylift_control::{Joystick, Lifecycle, LiveTuning, Mode, OperatorInput, SafeAction, Status};
 use heavylift_experiments::rig::{HandFrame, HandWrench, Sample, Tare};
 use heavylift_model::{forward_kinematics, Data};
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::api::{
-    ContactMsg, InputRequest, JoystickInput, State, Supervisor, WrenchFrame, WrenchMsg,
-    DEFAULT_HOLD_S,
+    ContactMsg, InputRequest, JoystickInput, State, StopRequest, Supervisor, WrenchFrame,
+    WrenchMsg, DEFAULT_HOLD_S,
 };
 use crate::live::Live;
 use crate::scenario::{self, pose16, Rig, ScenarioSpec, SceneInfo};
@@ -55,7 +66,10 @@ pub struct Session {
     requested_mode: Mode,
     tare_request: bool,
     ack_request: bool,
-    estop: bool,
+    /// The e-stop button (category 0 or 1), latched.
+    estop: Option<EStop>,
+    /// The protective-stop button (category 2), latched.
+    protective_stop: bool,
     first_input_t: Option<f64>,
     samples: u64,
     t0: f64,
@@ -128,7 +142,8 @@ impl Session {
             held_until_wall_s: f64::NEG_INFINITY,
             tare_request: false,
             ack_request: false,
-            estop: false,
+            estop: None,
+            protective_stop: false,
             first_input_t: None,
             samples: 0,
             t0,
@@ -209,9 +224,19 @@ impl Session {
         self.rig.rig.plant()
     }
 
-    /// The e-stop is engaged.
+    /// An e-stop button (category 0 or 1) is engaged.
     pub fn estopped(&self) -> bool {
-        self.estop
+        self.estop.is_some()
+    }
+
+    /// The stop button engaged (an e-stop wins over the protective stop).
+    pub fn stop_button(&self) -> Option<StopRequest> {
+        match (self.estop, self.protective_stop) {
+            (Some(EStop::Category0), _) => Some(StopRequest::Category0),
+            (Some(EStop::Category1), _) => Some(StopRequest::Category1),
+            (None, true) => Some(StopRequest::Category2),
+            (None, false) => None,
+        }
     }
 
     fn event(&mut self, what: String) {
@@ -255,7 +280,7 @@ impl Session {
             moved |= self.handle.force.norm() > 0.0 || self.handle.torque.norm() > 0.0;
             self.held_until_wall_s = wall_s + hold;
         }
-        if moved && self.first_input_t.is_none() && !self.estop {
+        if moved && self.first_input_t.is_none() && self.stop_button().is_none() {
             self.first_input_t = Some(self.time_s());
             self.event("first input".into());
         }
@@ -269,33 +294,50 @@ impl Session {
             self.tare_request = true;
             self.event("tare".into());
         }
-        if i.estop && !self.estop {
-            self.rig.rig.controller_mut().deactivate();
-            self.estop = true;
-            self.event("E-STOP".into());
+        let stop = if i.estop {
+            Some(StopRequest::Category0)
+        } else {
+            i.stop
+        };
+        if let Some(b) = stop {
+            self.press(b);
         }
         if i.acknowledge {
-            self.acknowledge();
+            self.release_stops();
+            self.ack_request = true;
+            self.warning = None;
+            self.event("acknowledge".into());
         }
     }
 
-    fn acknowledge(&mut self) {
-        if self.estop {
-            self.rig.rig.read();
-            let (ctrl, meas) = self.rig.rig.controller_with_measurements();
-            match ctrl.activate(meas) {
-                Ok(()) => {
-                    self.estop = false;
-                    self.warning = None;
-                    self.event("e-stop released (acknowledged)".into());
-                }
-                Err(e) => {
-                    self.warning = Some(format!("cannot release the e-stop: {e}"));
-                }
+    /// A stop button pressed (or released).
+    fn press(&mut self, b: StopRequest) {
+        let before = self.stop_button();
+        match b {
+            StopRequest::Category0 => self.estop = Some(EStop::Category0),
+            StopRequest::Category1 => {
+                self.estop.get_or_insert(EStop::Category1);
             }
-        } else {
-            self.ack_request = true;
-            self.event("acknowledge".into());
+            StopRequest::Category2 => self.protective_stop = true,
+            StopRequest::Release => {
+                self.release_stops();
+                return;
+            }
+        }
+        // A stop drops the joystick: after the restart it must be moved anew.
+        self.joystick = Joystick::None;
+        self.joystick_twist = [0.0; 6];
+        if self.stop_button() != before {
+            let what = stop_words(self.stop_button());
+            self.event(format!("{what} pressed"));
+        }
+    }
+
+    fn release_stops(&mut self) {
+        if self.stop_button().is_some() {
+            self.estop = None;
+            self.protective_stop = false;
+            self.event("stop buttons released".into());
         }
     }
 
@@ -336,18 +378,21 @@ impl Session {
                 Tare::FirstSamples(m) => (self.samples as usize) < m,
                 Tare::Until(t_end) => time < t_end,
             };
+        let stopped = self.stop_button().is_some();
         let input = OperatorInput {
             mode: self.requested_mode,
-            joystick: if self.estop {
+            joystick: if stopped {
                 Joystick::None
             } else {
                 self.joystick
             },
             tare,
             acknowledge: self.ack_request,
-            // The supervisor's stop inputs (emergency_stop, protective_stop) stay released.
+            emergency_stop: self.estop,
+            protective_stop: self.protective_stop,
             ..OperatorInput::default()
         };
+        let acknowledged = self.ack_request;
         // Edges: a request is held for one sample, then released.
         self.tare_request = false;
         self.ack_request = false;
@@ -363,7 +408,21 @@ impl Session {
                 return Err(StationError::Build(msg));
             }
         }
+        let before = self.status.safety;
         self.status = *self.rig.rig.status();
+        let now = self.status.safety;
+        if now.event != before.event {
+            if let Some(e) = &now.event {
+                let what = event_words(e, now.force_limit_n);
+                self.event(what);
+            }
+        }
+        if acknowledged {
+            if let Some(r) = &now.ack_refused {
+                let what = format!("acknowledge refused: {}", refusal_words(r, &self.status));
+                self.event(what);
+            }
+        }
         self.samples += 1;
         self.refresh_kinematics();
         let sample = TaskSample {
@@ -413,42 +472,34 @@ impl Session {
                 st.cartesian_refused
                     .map(|r| format!("motion stopped: {r:?}"))
             });
-        let words = if self.estop {
-            "E-STOP: brakes on, motors off. Press Acknowledge to restart from where the arm is."
-                .to_string()
-        } else if st.lifecycle == Lifecycle::Inactive {
-            "Inactive: brakes on.".to_string()
-        } else {
-            match st.safe_action {
-                SafeAction::Brake => format!(
-                    "BRAKE: {}; brakes on, motors off. Acknowledge once the signal is valid.",
-                    fault.clone().unwrap_or_default()
-                ),
-                SafeAction::Hold => format!(
-                    "HOLD: {}; position held, friction compensation off. Acknowledge to resume.",
-                    fault.clone().unwrap_or_default()
-                ),
-                SafeAction::None if watchdog.is_some() => {
-                    "Watchdog: motion stopped (jam or over-force). Back off, then Acknowledge."
-                        .to_string()
-                }
-                SafeAction::None => match st.mode {
-                    Mode::Position => {
-                        "Running, position mode: the joystick moves the endpoint.".to_string()
-                    }
-                    Mode::Insertion => {
-                        "Running, insertion mode: the handle force moves the payload (admittance)."
-                            .to_string()
-                    }
-                },
-            }
-        };
+        let force = &self.rig.rig.controller().config().supervisor.force;
+        let relief_n = force.relief_fraction * force.limit_n;
+        let mut words = supervisor_words(
+            st,
+            self.stop_button(),
+            relief_n,
+            fault.as_deref(),
+            watchdog.is_some(),
+        );
+        let ack_refused = st.safety.ack_refused.as_ref().map(|r| refusal_words(r, st));
+        if let Some(r) = &ack_refused {
+            words.push_str(&format!(" Acknowledge refused: {r}."));
+        }
         Supervisor {
             lifecycle: match st.lifecycle {
                 Lifecycle::Active => "active".into(),
                 Lifecycle::Inactive => "inactive".into(),
             },
-            estop: self.estop,
+            estop: self.estopped(),
+            stop: self.stop_button(),
+            safe_state: safe_state_words(st.safety.state).into(),
+            safety_event: st
+                .safety
+                .event
+                .as_ref()
+                .map(|e| event_words(e, st.safety.force_limit_n)),
+            ack_refused,
+            safety: st.safety,
             safe_action: match st.safe_action {
                 SafeAction::None => "none".into(),
                 SafeAction::Hold => "hold".into(),
@@ -551,7 +602,9 @@ impl Session {
         let status = self.rig.task.status();
         out.push(self.time_s());
         out.push((st.mode == Mode::Insertion) as u8 as f64);
-        out.push(self.estop as u8 as f64);
+        out.push(self.estopped() as u8 as f64);
+        out.push(stop_code(self.stop_button()));
+        out.push(safe_state_code(st.safety.state));
         out.push(match st.safe_action {
             SafeAction::None => 0.0,
             SafeAction::Hold => 1.0,
@@ -580,6 +633,223 @@ impl Session {
         out.push(st.singularity_measure);
         out.push(timing.0);
         out.push(timing.1);
+    }
+}
+
+/// A stop button in words.
+pub(crate) fn stop_words(b: Option<StopRequest>) -> &'static str {
+    match b {
+        Some(StopRequest::Category0) => "E-STOP (category 0)",
+        Some(StopRequest::Category1) => "E-STOP (category 1)",
+        Some(StopRequest::Category2) => "PROTECTIVE STOP (category 2)",
+        Some(StopRequest::Release) | None => "no stop",
+    }
+}
+
+/// The recording's `stop_button` code: 0 none, 1 category 0, 2 category 1, 3 category 2.
+fn stop_code(b: Option<StopRequest>) -> f64 {
+    match b {
+        Some(StopRequest::Category0) => 1.0,
+        Some(StopRequest::Category1) => 2.0,
+        Some(StopRequest::Category2) => 3.0,
+        Some(StopRequest::Release) | None => 0.0,
+    }
+}
+
+/// The stop button of a recording's `stop_button` code.
+pub(crate) fn stop_of_code(c: f64) -> Option<StopRequest> {
+    match c as i64 {
+        1 => Some(StopRequest::Category0),
+        2 => Some(StopRequest::Category1),
+        3 => Some(StopRequest::Category2),
+        _ => None,
+    }
+}
+
+/// The recording's `safe_state` code: 0 normal, 1 stopping (category 1), 2 stopping
+/// (category 2), 3 braked, 4 holding, 5 relieving.
+fn safe_state_code(s: SafeState) -> f64 {
+    match s {
+        SafeState::Normal => 0.0,
+        SafeState::Stopping {
+            category: StopCategory::Two,
+        } => 2.0,
+        SafeState::Stopping { .. } => 1.0,
+        SafeState::Braked => 3.0,
+        SafeState::Holding => 4.0,
+        SafeState::Relieving => 5.0,
+    }
+}
+
+/// The safe state of a recording's `safe_state` code.
+pub(crate) fn safe_state_of_code(c: f64) -> SafeState {
+    match c as i64 {
+        1 => SafeState::Stopping {
+            category: StopCategory::One,
+        },
+        2 => SafeState::Stopping {
+            category: StopCategory::Two,
+        },
+        3 => SafeState::Braked,
+        4 => SafeState::Holding,
+        5 => SafeState::Relieving,
+        _ => SafeState::Normal,
+    }
+}
+
+/// The controller's safe state in words (`Supervisor::safe_state`).
+pub(crate) fn safe_state_words(s: SafeState) -> &'static str {
+    match s {
+        SafeState::Normal => "normal",
+        SafeState::Stopping {
+            category: StopCategory::Two,
+        } => "stopping (category 2)",
+        SafeState::Stopping {
+            category: StopCategory::One,
+        } => "stopping (category 1)",
+        SafeState::Stopping {
+            category: StopCategory::Zero,
+        } => "stopping (category 0)",
+        SafeState::Braked => "braked",
+        SafeState::Holding => "holding",
+        SafeState::Relieving => "relieving",
+    }
+}
+
+fn channel_words(c: ForceChannel) -> &'static str {
+    match c {
+        ForceChannel::ContactSensor => "the payload contact sensor",
+        ForceChannel::JointSide => "the joint side (momentum observer)",
+    }
+}
+
+/// A latched supervisor event in words.
+pub(crate) fn event_words(e: &SafetyEvent, limit_n: f64) -> String {
+    match e {
+        SafetyEvent::EmergencyStop { category } => {
+            let c = match category {
+                StopCategory::Zero => 0,
+                StopCategory::One => 1,
+                StopCategory::Two => 2,
+            };
+            format!("emergency stop, category {c}")
+        }
+        SafetyEvent::ProtectiveStop => "protective stop (category 2)".into(),
+        SafetyEvent::OverForce { channel, force_n } => format!(
+            "over-force: {force_n:.0} N on {} over the {limit_n:.0} N limit",
+            channel_words(*channel)
+        ),
+    }
+}
+
+/// Why an acknowledge was refused, in words.
+pub(crate) fn refusal_words(r: &AckRefusal, st: &Status) -> String {
+    match r {
+        AckRefusal::StopInputActive => "a stop button is still pressed".into(),
+        AckRefusal::MeasurementsInvalid => format!(
+            "the measurements are not valid{}",
+            st.fault
+                .as_ref()
+                .map(|f| format!(" ({})", fault_words(f)))
+                .unwrap_or_default()
+        ),
+        AckRefusal::ForceAboveRelief { force_n } => format!(
+            "the external force is still {force_n:.0} N, above the relief level; \
+             back the payload off first"
+        ),
+        AckRefusal::EncoderUnconfirmed { joint } => format!(
+            "joint {}'s encoder jumped and its reading is not confirmed (re-home it, \
+             or confirm the encoders)",
+            joint + 1
+        ),
+    }
+}
+
+/// One sentence: what the controller is doing and what to do about it. `relief_n` is the
+/// relief level (N), `fault` the latched fault in words, `watchdog` a watchdog event.
+pub(crate) fn supervisor_words(
+    st: &Status,
+    stop: Option<StopRequest>,
+    relief_n: f64,
+    fault: Option<&str>,
+    watchdog: bool,
+) -> String {
+    let sup = &st.safety;
+    let restart = "Press Acknowledge to release it and restart from where the arm is.";
+    if st.lifecycle == Lifecycle::Inactive {
+        return "Inactive: brakes on.".to_string();
+    }
+    match (stop, sup.state) {
+        (Some(StopRequest::Category0), _) => {
+            return format!("E-STOP (category 0): brakes on, motors off. {restart}")
+        }
+        (Some(StopRequest::Category1), SafeState::Stopping { .. }) => {
+            return format!(
+                "E-STOP (category 1): decelerating under power, then brakes on. {restart}"
+            )
+        }
+        (Some(StopRequest::Category1), _) => {
+            return format!("E-STOP (category 1): stopped, brakes on, motors off. {restart}")
+        }
+        (Some(StopRequest::Category2), SafeState::Stopping { .. }) => {
+            return format!(
+                "PROTECTIVE STOP (category 2): decelerating, then holding with power on. {restart}"
+            )
+        }
+        (Some(StopRequest::Category2), _) => {
+            return format!(
+                "PROTECTIVE STOP (category 2): holding position with power on. {restart}"
+            )
+        }
+        _ => {}
+    }
+    if let Some(ev @ SafetyEvent::OverForce { .. }) = &sup.event {
+        let e = event_words(ev, sup.force_limit_n);
+        return match sup.state {
+            SafeState::Relieving => format!(
+                "OVER-FORCE ({e}): backing the payload off until the force is below \
+                 {relief_n:.0} N."
+            ),
+            SafeState::Braked => format!("OVER-FORCE ({e}): brakes on. Acknowledge to restart."),
+            _ => format!(
+                "OVER-FORCE ({e}): relieved, holding with power on. Acknowledge to resume once \
+                 the force is below {relief_n:.0} N."
+            ),
+        };
+    }
+    if let Some(e) = &sup.event {
+        let what = match sup.state {
+            SafeState::Braked => "brakes on",
+            SafeState::Holding => "holding with power on",
+            _ => "stopping",
+        };
+        return format!(
+            "Stopped ({}; button released): {what}. Acknowledge to restart.",
+            event_words(e, sup.force_limit_n)
+        );
+    }
+    let fault = fault.unwrap_or_default();
+    match st.safe_action {
+        SafeAction::Brake => {
+            format!("BRAKE: {fault}; brakes on, motors off. Acknowledge once the signal is valid.")
+        }
+        SafeAction::Hold => {
+            format!(
+                "HOLD: {fault}; position held, friction compensation off. Acknowledge to resume."
+            )
+        }
+        SafeAction::None if watchdog => {
+            "Watchdog: motion stopped (jam or over-force). Back off, then Acknowledge.".to_string()
+        }
+        SafeAction::None => match st.mode {
+            Mode::Position => {
+                "Running, position mode: the joystick moves the endpoint.".to_string()
+            }
+            Mode::Insertion => {
+                "Running, insertion mode: the handle force moves the payload (admittance)."
+                    .to_string()
+            }
+        },
     }
 }
 
@@ -625,6 +895,8 @@ pub fn record_columns(model: &heavylift_model::Model) -> Vec<String> {
         "t_s",
         "insertion_mode",
         "estop",
+        "stop_button",
+        "safe_state",
         "safe_action",
         "fault",
         "watchdog",

@@ -103,6 +103,13 @@ fn invalid_input_is_refused_naming_the_field() {
             400,
         ),
         ("/api/input", r#"{"mode": "hover"}"#, "mode", 400),
+        ("/api/input", r#"{"stop": "category3"}"#, "stop", 400),
+        (
+            "/api/input",
+            r#"{"estop": true, "stop": "release"}"#,
+            "stop",
+            400,
+        ),
         // Parameters: --set's errors (unknown key, bad value), the experiment's range check,
         // and a parameter that exists but cannot change while running.
         (
@@ -212,7 +219,13 @@ fn an_estop_brakes_until_acknowledged() {
     let st = wait_for(a, Duration::from_secs(10), "the e-stop", |v| {
         v["supervisor"]["estop"] == true
     });
-    assert_eq!(st["supervisor"]["lifecycle"], "inactive");
+    // Category 0 through the controller's supervisor: braked, in words.
+    assert_eq!(st["supervisor"]["stop"], "category0");
+    assert_eq!(st["supervisor"]["safe_state"], "braked");
+    assert_eq!(
+        st["supervisor"]["safety_event"],
+        "emergency stop, category 0"
+    );
     assert!(st["supervisor"]["words"]
         .as_str()
         .unwrap()
@@ -233,6 +246,52 @@ fn an_estop_brakes_until_acknowledged() {
         v["supervisor"]["estop"] == false
     });
     assert_eq!(st["supervisor"]["lifecycle"], "active");
+    let st = wait_for(a, Duration::from_secs(10), "the restart", |v| {
+        v["supervisor"]["safe_state"] == "normal"
+    });
+    assert_eq!(st["supervisor"]["safety_event"], serde_json::Value::Null);
+    s.shutdown();
+}
+
+#[test]
+fn a_protective_stop_holds_until_released_and_acknowledged() {
+    let s = station(ScenarioName::FreeTransport, None);
+    let a = s.addr;
+    wait_for(a, Duration::from_secs(20), "the loop to run", |v| {
+        v["t_s"].as_f64().unwrap() > 0.05
+    });
+    let (code, _) = http(a, "POST", "/api/input", r#"{"stop": "category2"}"#);
+    assert_eq!(code, 202);
+    let st = wait_for(a, Duration::from_secs(10), "the hold", |v| {
+        v["supervisor"]["safe_state"] == "holding"
+    });
+    assert_eq!(st["supervisor"]["stop"], "category2");
+    assert_eq!(st["supervisor"]["estop"], false);
+    assert!(st["supervisor"]["words"]
+        .as_str()
+        .unwrap()
+        .starts_with("PROTECTIVE STOP (category 2): holding position with power on"));
+    // The supervisor's numbers are in the state.
+    assert!(
+        st["supervisor"]["safety"]["force_limit_n"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    // Released: still holding (latched) until acknowledged, and the words say so.
+    http(a, "POST", "/api/input", r#"{"stop": "release"}"#);
+    let st = wait_for(a, Duration::from_secs(10), "the release", |v| {
+        v["supervisor"]["stop"].is_null()
+    });
+    assert_eq!(st["supervisor"]["safe_state"], "holding");
+    assert!(st["supervisor"]["words"]
+        .as_str()
+        .unwrap()
+        .contains("button released"));
+    http(a, "POST", "/api/input", r#"{"acknowledge": true}"#);
+    wait_for(a, Duration::from_secs(10), "the restart", |v| {
+        v["supervisor"]["safe_state"] == "normal"
+    });
     s.shutdown();
 }
 

@@ -132,9 +132,43 @@ fn the_page_drives_the_force_impact_and_a_gamepad_moves_the_arm() {
     wait_for(a, Duration::from_secs(60), "the e-stop", |v| {
         v["supervisor"]["estop"] == true
     });
+    // The page shows the stop in words.
+    wait_for(a, Duration::from_secs(60), "the braked state", |v| {
+        v["supervisor"]["safe_state"] == "braked"
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let shown = page.eval("document.getElementById('words').textContent");
+    assert!(
+        shown
+            .as_str()
+            .unwrap_or_default()
+            .starts_with("E-STOP (category 0)"),
+        "the page shows {shown}"
+    );
     let (code, _) = http(a, "POST", "/api/input", r#"{"acknowledge": true}"#);
     assert_eq!(code, 202);
+    wait_for(a, Duration::from_secs(60), "the restart", |v| {
+        v["supervisor"]["safe_state"] == "normal"
+    });
     phase("e-stop");
+    // The protective-stop button (category 2) holds with power; the page's state line says so.
+    page.eval("document.getElementById('b-stop2').click()");
+    wait_for(a, Duration::from_secs(60), "the protective stop", |v| {
+        v["supervisor"]["safe_state"] == "holding"
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let shown = page.eval("document.getElementById('safe-state').textContent");
+    assert!(
+        shown.as_str().unwrap_or_default().starts_with("holding"),
+        "the page shows {shown}"
+    );
+    let png = page.screenshot();
+    std::fs::write(out.join("station-protective-stop.png"), &png).unwrap();
+    page.eval("document.getElementById('b-ack').click()");
+    wait_for(a, Duration::from_secs(60), "the restart", |v| {
+        v["supervisor"]["safe_state"] == "normal"
+    });
+    phase("protective stop");
     eprintln!(
         "page frames rendered: {}",
         page.eval("window.heavylift.frames")

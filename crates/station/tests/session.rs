@@ -5,7 +5,7 @@
 
 use heavylift_experiments::experiments::insertion;
 use heavylift_experiments::ExperimentConfig;
-use heavylift_station::api::{HandleInput, InputRequest, JoystickInput, WrenchFrame};
+use heavylift_station::api::{HandleInput, InputRequest, JoystickInput, StopRequest, WrenchFrame};
 use heavylift_station::{ScenarioName, ScenarioSpec, Session};
 
 fn session(name: ScenarioName) -> Session {
@@ -145,8 +145,28 @@ fn changing_the_admittance_and_user_gain_live_is_bumpless() {
     assert_eq!(s.params()["controller.user_gain"], 1.0);
 }
 
-#[test]
-fn an_estop_brakes_and_acknowledge_restarts_from_the_measured_state() {
+fn press(s: &mut Session, stop: StopRequest) {
+    s.input(
+        &InputRequest {
+            stop: Some(stop),
+            ..Default::default()
+        },
+        0.0,
+    );
+}
+
+fn acknowledge(s: &mut Session) {
+    s.input(
+        &InputRequest {
+            acknowledge: true,
+            ..Default::default()
+        },
+        0.0,
+    );
+}
+
+/// Free transport, moving up at 5 cm/s for 1 s (the joystick held for 60 s of wall time).
+fn moving_up() -> Session {
     let mut s = session(ScenarioName::FreeTransport);
     let up = InputRequest {
         joystick: Some(JoystickInput::TwistBase([0.0, 0.0, 0.05, 0.0, 0.0, 0.0])),
@@ -154,8 +174,23 @@ fn an_estop_brakes_and_acknowledge_restarts_from_the_measured_state() {
         ..InputRequest::default()
     };
     s.input(&up, 0.0);
-    steps(&mut s, 200);
+    steps(&mut s, 1000);
     assert!(!s.commands().brake);
+    assert!(s.controller().status().desired_twist[2] > 0.04);
+    s
+}
+
+fn assert_still(s: &mut Session, n: usize) {
+    let q = s.plant().q().to_vec();
+    steps(s, n);
+    for (a, b) in q.iter().zip(s.plant().q()) {
+        assert!((a - b).abs() < 1e-3, "the stopped arm moved: {a} → {b}");
+    }
+}
+
+#[test]
+fn an_estop_brakes_and_acknowledge_restarts_from_the_measured_state() {
+    let mut s = moving_up();
     s.input(
         &InputRequest {
             estop: true,
@@ -164,34 +199,126 @@ fn an_estop_brakes_and_acknowledge_restarts_from_the_measured_state() {
         0.0,
     );
     s.step(0.0).unwrap();
+    // Category 0, through the controller's supervisor: brakes now, motors off.
     assert!(s.commands().brake, "no brakes after the e-stop");
     assert!(s.commands().motor_torque.iter().all(|t| *t == 0.0));
     assert!(s.estopped());
     let st = s.state();
-    assert!(st.supervisor.estop && st.supervisor.words.starts_with("E-STOP"));
-    // The joystick is ignored while stopped; the brakes hold the arm.
-    let q = s.plant().q().to_vec();
-    steps(&mut s, 200);
-    for (a, b) in q.iter().zip(s.plant().q()) {
-        assert!((a - b).abs() < 1e-3, "the braked arm moved: {a} → {b}");
-    }
-    s.input(
-        &InputRequest {
-            acknowledge: true,
-            ..Default::default()
-        },
-        0.0,
+    assert_eq!(st.supervisor.stop, Some(StopRequest::Category0));
+    assert_eq!(st.supervisor.safe_state, "braked");
+    assert_eq!(
+        st.supervisor.safety_event.as_deref(),
+        Some("emergency stop, category 0")
     );
+    assert!(st.supervisor.estop && st.supervisor.words.starts_with("E-STOP (category 0)"));
+    // The joystick is ignored while stopped; the brakes hold the arm.
+    assert_still(&mut s, 200);
+    acknowledge(&mut s);
     assert!(!s.estopped());
-    let q_des = s.controller().q_des().to_vec();
-    for (a, b) in q_des.iter().zip(s.plant().q()) {
+    let q = s.plant().q().to_vec();
+    s.step(0.0).unwrap();
+    assert!(!s.commands().brake);
+    assert_eq!(s.state().supervisor.safe_state, "normal");
+    assert_eq!(s.state().supervisor.safety_event, None);
+    // Restarted from where the arm was, and the joystick (dropped by the stop) does not
+    // move it until it is moved anew.
+    for (a, b) in s.controller().q_des().iter().zip(&q) {
         assert!(
-            (a - b).abs() < 1e-12,
+            (a - b).abs() < 1e-6,
             "not restarted from the measured state"
         );
     }
+    assert_eq!(s.controller().status().desired_twist, [0.0; 6]);
+    assert!(s
+        .events()
+        .iter()
+        .any(|e| e.what == "E-STOP (category 0) pressed"));
+}
+
+#[test]
+fn an_estop_category_1_decelerates_then_brakes() {
+    let mut s = moving_up();
+    press(&mut s, StopRequest::Category1);
+    s.step(0.0).unwrap();
+    // Decelerating under power first.
+    assert!(!s.commands().brake, "category 1 braked at once");
+    let st = s.state();
+    assert_eq!(st.supervisor.safe_state, "stopping (category 1)");
+    assert!(st
+        .supervisor
+        .words
+        .starts_with("E-STOP (category 1): decelerating"));
+    let speed = |s: &Session| s.plant().qd().iter().map(|v| v.abs()).fold(0.0, f64::max);
+    assert!(speed(&s) > 0.01, "not moving when the stop began");
+    // Within the ramp (0.5 s) plus the settle (at most stops.max_stop_s = 2 s): braked.
+    let dt = s.control_period_s();
+    let mut braked_at = None;
+    for k in 0..(2.5 / dt) as usize {
+        s.step(0.0).unwrap();
+        if s.commands().brake {
+            braked_at = Some(k as f64 * dt);
+            break;
+        }
+    }
+    let t = braked_at.expect("category 1 never braked");
+    assert!(t >= 0.45, "braked after {t} s, before the ramp ended");
+    let st = s.state();
+    assert_eq!(st.supervisor.safe_state, "braked");
+    assert!(st
+        .supervisor
+        .words
+        .starts_with("E-STOP (category 1): stopped, brakes on"));
+    assert_still(&mut s, 100);
+    // Released but not acknowledged: still braked, and the words say so.
+    press(&mut s, StopRequest::Release);
+    s.step(0.0).unwrap();
+    assert!(s.commands().brake);
+    let st = s.state();
+    assert_eq!(st.supervisor.stop, None);
+    assert!(
+        st.supervisor
+            .words
+            .starts_with("Stopped (emergency stop, category 1; button released)"),
+        "{}",
+        st.supervisor.words
+    );
+    acknowledge(&mut s);
     s.step(0.0).unwrap();
     assert!(!s.commands().brake);
+    assert_eq!(s.state().supervisor.safe_state, "normal");
+}
+
+#[test]
+fn a_protective_stop_decelerates_and_holds_with_power() {
+    let mut s = moving_up();
+    press(&mut s, StopRequest::Category2);
+    assert!(!s.estopped());
+    steps(&mut s, 1);
+    assert_eq!(s.state().supervisor.safe_state, "stopping (category 2)");
+    let dt = s.control_period_s();
+    steps(&mut s, (0.6 / dt) as usize);
+    let st = s.state();
+    assert_eq!(st.supervisor.safe_state, "holding");
+    // Settled (the servo's lag behind q_des runs out within about 0.5 s), then still.
+    steps(&mut s, (1.0 / dt) as usize);
+    assert_eq!(st.supervisor.stop, Some(StopRequest::Category2));
+    assert!(st
+        .supervisor
+        .words
+        .starts_with("PROTECTIVE STOP (category 2): holding"));
+    // Power on, brakes off, the arm still.
+    assert!(!s.commands().brake);
+    assert!(s.commands().motor_torque.iter().any(|t| *t != 0.0));
+    assert_still(&mut s, 200);
+    // An e-stop pressed on top of it wins.
+    press(&mut s, StopRequest::Category0);
+    s.step(0.0).unwrap();
+    assert!(s.commands().brake);
+    assert_eq!(s.state().supervisor.stop, Some(StopRequest::Category0));
+    acknowledge(&mut s);
+    s.step(0.0).unwrap();
+    assert!(!s.commands().brake);
+    assert_eq!(s.state().supervisor.stop, None);
 }
 
 #[test]
