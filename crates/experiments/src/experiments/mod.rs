@@ -4,6 +4,7 @@ use crate::registry::ExperimentEntry;
 
 pub mod adept_insertion;
 pub mod adept_position;
+pub mod admittance_stability;
 pub mod common;
 pub mod environment_step;
 pub mod fault_campaign;
@@ -39,6 +40,7 @@ pub static ALL: &[ExperimentEntry] = &[
     field::disturbance_study::ENTRY,
     field::autonomous_transport::ENTRY,
     fault_campaign::ENTRY,
+    admittance_stability::ENTRY,
 ];
 
 /// The experiments that can be swept over their `[envelope]` (`heavylift sweep`).
