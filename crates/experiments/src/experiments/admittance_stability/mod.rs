@@ -31,6 +31,7 @@ pub mod prediction;
 pub mod trial;
 
 use heavylift_control::config::ControllerConfig;
+use heavylift_control::structural_filter::{FilterKind, StructuralFilterParams};
 use heavylift_sim::scenes::{FlatWingParams, LightPayloadParams};
 use heavylift_sim::{ContactParams, FlexibleModeParams, PlantFrictionParams, PlantParams};
 use serde::{Deserialize, Serialize};
@@ -39,7 +40,11 @@ use crate::experiments::insertion::params::{in_range, invalid, ContactWeightPara
 use crate::registry::{ExperimentEntry, RunError};
 use crate::{ExperimentConfig, Outcome};
 
+use heavylift_tune::sampled::SampledAdmittance;
 use trial::{build_scene, run_trial, Scene, Trial};
+
+use crate::outcome::{Plot, Series};
+use crate::plot::{Chart, PlotSeries};
 
 /// The embedded TOML (repository `experiments/admittance-stability.toml`).
 pub const TOML: &str = include_str!("../../../../../experiments/admittance-stability.toml");
@@ -189,6 +194,22 @@ pub struct StabilityParams {
     pub criterion: CriterionParams,
     /// The search.
     pub search: SearchParams,
+    /// The structural filter of the filtered variant (`kind` must not be off).
+    pub filter: StructuralFilterParams,
+    /// Checks.
+    pub checks: CheckParams,
+}
+
+/// Pass limits of the checks.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckParams {
+    /// Largest |predicted − simulated| / simulated limit with the structural mode, %.
+    /// Default 20 (issue 18).
+    pub max_prediction_error_pct: f64,
+    /// Smallest simulated limit / the thesis's K_A, rigid arm and structural mode. Default 2
+    /// ("the thesis's gains stable with margin").
+    pub min_thesis_margin: f64,
 }
 
 impl StabilityParams {
@@ -262,6 +283,28 @@ impl StabilityParams {
         in_range("search.max", s.max, s.start * (1.0 + 1e-9), 1.0)?;
         in_range("search.ratio", s.ratio, 1.0 + 1e-9, 10.0)?;
         in_range("search.rel_tol", s.rel_tol, 1e-3, 0.5)?;
+        if self.filter.kind == FilterKind::Off {
+            return Err(invalid(
+                "filter.kind",
+                "the filtered variant needs `notch` or `low-pass`",
+            )
+            .into());
+        }
+        self.filter
+            .validate(1.0 / self.timing.control_period_s)
+            .map_err(|e| invalid("filter", e.to_string()))?;
+        in_range(
+            "checks.max_prediction_error_pct",
+            self.checks.max_prediction_error_pct,
+            0.0,
+            1000.0,
+        )?;
+        in_range(
+            "checks.min_thesis_margin",
+            self.checks.min_thesis_margin,
+            0.0,
+            1e6,
+        )?;
         Ok(())
     }
 }
@@ -273,14 +316,20 @@ pub enum Variant {
     Rigid,
     /// The arm with its structural mode.
     Flexible,
+    /// The structural mode and the controller's structural filter.
+    Filtered,
 }
 
 impl Variant {
+    /// All variants, in order.
+    pub const ALL: [Variant; 3] = [Variant::Rigid, Variant::Flexible, Variant::Filtered];
+
     /// Metric suffix.
     pub fn key(&self) -> &'static str {
         match self {
             Variant::Rigid => "rigid",
             Variant::Flexible => "flexible",
+            Variant::Filtered => "filtered",
         }
     }
 
@@ -289,6 +338,7 @@ impl Variant {
         match self {
             Variant::Rigid => "rigid arm",
             Variant::Flexible => "structural mode",
+            Variant::Filtered => "structural mode + filter",
         }
     }
 }
@@ -367,7 +417,7 @@ fn plant_params(p: &StabilityParams, model: &heavylift_model::Model, v: Variant)
         }
     }
     params.flexible_mode = FlexibleModeParams {
-        enabled: v == Variant::Flexible,
+        enabled: v != Variant::Rigid,
         ..p.flexible_mode
     };
     params
@@ -376,6 +426,7 @@ fn plant_params(p: &StabilityParams, model: &heavylift_model::Model, v: Variant)
 fn controller_config(
     p: &StabilityParams,
     model: &heavylift_model::Model,
+    v: Variant,
 ) -> Result<ControllerConfig, RunError> {
     let mut c = ControllerConfig::for_robot(&model.name).ok_or_else(|| {
         invalid(
@@ -383,6 +434,8 @@ fn controller_config(
             format!("no built-in controller configuration for `{}`", model.name),
         )
     })?;
+    c.rate_hz = 1.0 / p.timing.control_period_s;
+    c.admittance.translational = [p.controller.other_admittance; 3];
     c.admittance.rotational = [p.controller.rotational_admittance; 3];
     c.admittance.user_gain = p.controller.user_gain;
     // the plant's joint 4-6 friction is already scaled to what is left uncompensated
@@ -394,7 +447,16 @@ fn controller_config(
         db.torque.width = 0.0;
         db.torque.transition = 0.0;
     }
+    if v == Variant::Filtered {
+        c.structural_filter = p.filter;
+    }
     Ok(c)
+}
+
+/// What one variant gave.
+struct VariantResult {
+    search: Search,
+    predicted: SampledAdmittance,
 }
 
 /// Runs the experiment.
@@ -406,79 +468,175 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         return Err(invalid("pose.q_ref", "needs one value per joint, within the limits").into());
     }
     let mut out = Outcome::new("admittance-stability");
-    for v in [Variant::Rigid, Variant::Flexible] {
-        let plant = plant_params(&p, &model, v);
-        let config = controller_config(&p, &model)?;
-        let scene = build_scene(&p, &model, plant.clone(), config.clone())?;
-        let lp = prediction::loop_params(&config, p.timing.control_period_s, 0, Vec::new());
-        let pred = prediction::predict(
-            &model,
-            &p.pose.q_ref,
-            scene.normal_base.into(),
-            &plant,
-            &config,
-            None,
-            scene.environment,
-            &lp,
-            p.search.start,
-        )?;
+    let mut results = Vec::new();
+    for (i, v) in Variant::ALL.iter().enumerate() {
+        crate::progress::report(i as f64 / 3.0);
+        let plant = plant_params(&p, &model, *v);
+        let cfg = controller_config(&p, &model, *v)?;
+        let scene = build_scene(&p, &model, plant.clone(), cfg.clone())?;
         let s = search(&p, &scene)?;
-        let axis = (0..3)
-            .max_by(|a, b| scene.normal_in_endpoint[*a].abs().total_cmp(&scene.normal_in_endpoint[*b].abs()))
-            .unwrap_or(1);
-        let mut cfg = config.clone();
-        cfg.admittance.translational = [p.controller.other_admittance; 3];
-        if let Some(op) = s.trials.first().and_then(|t| t.operating_point.as_ref()) {
-            let env = heavylift_tune::reduction::EndpointEnvironment::from_points(&op.contacts);
-            let arm = prediction::predict_arm(&model, &op.q, axis, &plant, &cfg, &env, &lp, p.search.start)?;
-            out.notes.push(format!("{} arm loop: {} contacts: {:?}", v.label(), op.contacts.len(), arm));
-            out.metric(format!("arm_predicted_limit.{}", v.key()), arm.critical_admittance.unwrap_or(f64::NAN));
-        }
+        let op = s
+            .trials
+            .first()
+            .filter(|t| !t.unstable)
+            .and_then(|t| t.operating_point.as_ref())
+            .ok_or_else(|| {
+                RunError::Failed(format!(
+                    "{}: the thesis-gain trial is unstable or has no contact: no operating point to linearise at",
+                    v.label()
+                ))
+            })?;
+        // the analysed channel: the endpoint axis of the wing normal, the others as run
+        let mut lin = cfg.clone();
+        lin.admittance.translational[scene.normal_axis] = p.search.start;
+        let predicted =
+            prediction::predict(&model, op, scene.normal_axis, &plant, &lin, p.search.start)?;
+        results.push((
+            *v,
+            VariantResult {
+                search: s,
+                predicted,
+            },
+        ));
+    }
+    crate::progress::report(1.0);
+    report(&p, &results, &mut out);
+    Ok(out)
+}
+
+fn report(p: &StabilityParams, results: &[(Variant, VariantResult)], out: &mut Outcome) {
+    let thesis = p.search.start;
+    let mut chart = Chart {
+        title: "Contact-force oscillation against the contact admittance (dashed: limits)".into(),
+        x_label: "log10 K_A along the wing normal (K_A in m/(s·N))".into(),
+        y_label: "oscillation amplitude of the last window, N".into(),
+        ..Chart::default()
+    };
+    for (v, r) in results {
         let key = v.key();
+        let s = &r.search;
         let sim = s.limit().unwrap_or(f64::NAN);
-        let predicted = pred.analysis.critical_admittance.unwrap_or(f64::NAN);
-        out.metric(format!("simulated_limit.{key}"), sim);
-        out.metric(format!("predicted_limit.{key}"), predicted);
+        let pred = r.predicted.critical_admittance.unwrap_or(f64::NAN);
+        let m = &r.predicted.margins;
+        out.metric(format!("simulated_limit.{key}"), sim, "m/(s·N)");
+        out.metric(format!("predicted_limit.{key}"), pred, "m/(s·N)");
         out.metric(
             format!("prediction_error_pct.{key}"),
-            100.0 * (predicted / sim - 1.0),
+            100.0 * (pred / sim - 1.0),
+            "%",
         );
-        out.metric(format!("trials.{key}"), s.trials.len() as f64);
-        out.notes.push(format!(
-            "{}: reduction twist {:?} M_R {:.1} kg, M_P {:.1} kg, groups {:?}, chain {:?}, margins {:?}",
-            v.label(),
-            pred.reduction.twist,
-            pred.reduction.robot_mass,
-            pred.reduction.payload_mass,
-            pred.groups,
-            pred.chain,
-            pred.analysis.margins
-        ));
-        for (i, t) in s.trials.iter().enumerate() {
-            let mut ser = crate::outcome::Series::new(&format!("force_{key}_{i:02}"), &["time", "normal_force_n"]);
-            for (k, f) in t.force_n.iter().enumerate() {
-                ser.push(&[(k + 1) as f64 * p.timing.control_period_s, *f]);
-            }
-            out.series.push(ser);
+        out.metric(
+            format!("simulated_thesis_margin.{key}"),
+            s.stable.unwrap_or(f64::NAN) / thesis,
+            "1",
+        );
+        out.metric(
+            format!("predicted_gain_margin.{key}"),
+            m.gain_margin.unwrap_or(f64::NAN),
+            "1",
+        );
+        out.metric(
+            format!("predicted_phase_margin_deg.{key}"),
+            m.phase_margin_deg.unwrap_or(f64::NAN),
+            "deg",
+        );
+        out.metric(
+            format!("predicted_crossover_hz.{key}"),
+            m.phase_crossover_hz.unwrap_or(f64::NAN),
+            "Hz",
+        );
+        out.metric(format!("trials.{key}"), s.trials.len() as f64, "count");
+        out.flag(
+            format!("thesis_gain_stable.{key}"),
+            s.trials.first().is_some_and(|t| !t.unstable),
+        );
+        let pts = s
+            .trials
+            .iter()
+            .map(|t| (t.admittance.log10(), t.last_amplitude_n()))
+            .collect();
+        chart.series.push(PlotSeries::points(v.label(), pts));
+        chart
+            .vlines
+            .push((format!("{} simulated", v.label()), sim.log10()));
+        chart
+            .vlines
+            .push((format!("{} predicted", v.label()), pred.log10()));
+        for t in &s.trials {
             out.notes.push(format!(
-                "{}: K_A {:.4e}: {} ({}), amplitudes {:?} N, mean force {:.1} N, {:.2} s",
+                "{}: K_A {:.4e} m/(s·N): {} ({}), window amplitudes {:?} N",
                 v.label(),
                 t.admittance,
                 if t.unstable { "unstable" } else { "stable" },
                 t.reason,
                 t.amplitudes_n
                     .iter()
-                    .map(|a| (a * 1000.0).round() / 1000.0)
+                    .map(|a| (a * 100.0).round() / 100.0)
                     .collect::<Vec<_>>(),
-                t.mean_force_n,
-                t.simulated_s
             ));
         }
+        if let Some(t) = s.trials.iter().rev().find(|t| t.unstable) {
+            let mut ser = Series::new(&format!("force_unstable_{key}"), &["t_s", "normal_force_n"]);
+            for (k, f) in t.force_n.iter().enumerate() {
+                ser.push(&[(k + 1) as f64 * p.timing.control_period_s, *f]);
+            }
+            out.series.push(ser);
+        }
     }
-    Ok(out)
-}
-
-/// Debug: the scene of a variant.
-pub fn probe_scene(p: &StabilityParams, model: &heavylift_model::Model, v: Variant) -> Scene {
-    build_scene(p, model, plant_params(p, model, v), controller_config(p, model).unwrap()).unwrap()
+    chart.vlines.push(("thesis K_A".into(), thesis.log10()));
+    out.plots.push(Plot {
+        file: "admittance_stability.svg".into(),
+        caption: "Oscillation amplitude of the contact force against K_A, with the simulated and predicted limits (issue 18)".into(),
+        svg: crate::plot::render(&chart),
+    });
+    out.check(
+        "prediction_error_pct.flexible",
+        "<=",
+        p.checks.max_prediction_error_pct,
+    );
+    out.check(
+        "prediction_error_pct.flexible",
+        ">=",
+        -p.checks.max_prediction_error_pct,
+    );
+    for key in ["rigid", "flexible"] {
+        out.check_flag(&format!("thesis_gain_stable.{key}"), true);
+        out.check(
+            &format!("simulated_thesis_margin.{key}"),
+            ">=",
+            p.checks.min_thesis_margin,
+        );
+    }
+    let lim = |k: &str| {
+        out.metrics
+            .get(k)
+            .and_then(|m| m.as_f64())
+            .unwrap_or(f64::NAN)
+    };
+    let (sf, sx) = (
+        lim("simulated_limit.filtered"),
+        lim("simulated_limit.flexible"),
+    );
+    let (pf, px) = (
+        lim("predicted_limit.filtered"),
+        lim("predicted_limit.flexible"),
+    );
+    out.check_custom(
+        "the filter raises the simulated limit (ratio > 1)",
+        sf / sx,
+        ">",
+        1.0,
+        sf > sx,
+    );
+    out.check_custom(
+        "the filter raises the predicted limit (ratio > 1)",
+        pf / px,
+        ">",
+        1.0,
+        pf > px,
+    );
+    out.notes.push(format!(
+        "limits are K_A along the wing normal (endpoint axis); the two in-plane axes keep {:.1e} m/(s·N) and the rotations {:.1e} rad/(s·N·m); prediction: heavylift_tune::arm_loop linearised at the end of the thesis-gain trial (joint positions, active contact points); plant with the thesis's joint friction (the linear model has none: friction only damps)",
+        p.controller.other_admittance, p.controller.rotational_admittance
+    ));
 }

@@ -7,12 +7,12 @@ use heavylift_control::Controller;
 use heavylift_model::io::{Commands, Hardware, Measurements, Wrench as IoWrench};
 use heavylift_model::{jacobians, Data, Model};
 use heavylift_sim::{ContactModel, Environment, Plant, PlantParams};
-use heavylift_tune::reduction::ContactSpring;
+use heavylift_tune::arm_loop::ContactSpring;
 use nalgebra::{Isometry3, Vector3};
 
 use super::{CriterionParams, StabilityParams};
-use crate::experiments::insertion::setup::{solve_ik, to_isometry};
 use crate::registry::RunError;
+use crate::rig::{failed, solve_ik, to_isometry};
 
 /// A scene built once per variant: the plant at its start state and the controller
 /// configuration (cloned for every trial).
@@ -27,11 +27,11 @@ pub struct Scene {
     pub config: ControllerConfig,
     /// The wing normal (payload +Y), endpoint frame.
     pub normal_in_endpoint: Vector3<f64>,
+    /// The endpoint axis (0, 1, 2) closest to the wing normal: the admittance channel under
+    /// test.
+    pub normal_axis: usize,
     /// The wing normal, base frame, at the reference pose.
     pub normal_base: Vector3<f64>,
-    /// Stiffness (N/m) and damping (N·s/m) of the wing on both lugs pressed flat: the
-    /// contact's per-point values times the weights of the lug top faces' sample points.
-    pub environment: (f64, f64),
 }
 
 /// Result of one trial.
@@ -102,10 +102,6 @@ impl Trial {
     }
 }
 
-fn failed(what: &str, e: impl std::fmt::Display) -> RunError {
-    RunError::Failed(format!("{what}: {e}"))
-}
-
 /// Builds the scene of one variant (`plant` carries its friction and structural mode,
 /// `config` its structural filter).
 pub fn build_scene(
@@ -138,17 +134,6 @@ pub fn build_scene(
             .set_primitive_weight(lug, p.contact_weights.lug_point_weight)
             .map_err(|e| failed("contact_weights.lug_point_weight", e.to_string()))?;
     }
-    let top = p.payload.lug_top_y();
-    let top_weight: f64 = geometry
-        .points()
-        .iter()
-        .filter(|s| s.primitive < 2 && (s.position_payload.y - top).abs() < 1e-9)
-        .map(|s| s.weight)
-        .sum();
-    let environment = (
-        p.contact.stiffness_n_per_m * top_weight,
-        p.contact.damping_n_s_per_m * top_weight,
-    );
     let normal_base = payload_ref.rotation * Vector3::y();
     let contact = ContactModel::new(Environment::new().with(wing), geometry, p.contact)
         .map_err(|e| failed("contact", e.to_string()))?;
@@ -164,13 +149,16 @@ pub fn build_scene(
         .map_err(|e| failed("initial state", e))?;
     let hold = plant.hold_torques();
     plant.preset_motor_torques(hold.as_slice());
+    let n_e = payload_in_endpoint.rotation * Vector3::y();
     Ok(Scene {
         model: model.clone(),
         plant,
         config,
-        normal_in_endpoint: payload_in_endpoint.rotation * Vector3::y(),
+        normal_in_endpoint: n_e,
+        normal_axis: (0..3)
+            .max_by(|a, b| n_e[*a].abs().total_cmp(&n_e[*b].abs()))
+            .unwrap_or(1),
         normal_base,
-        environment,
     })
 }
 
@@ -229,14 +217,11 @@ pub fn run_trial(p: &StabilityParams, scene: &Scene, ka: f64) -> Result<Trial, R
     let mut config = scene.config.clone();
     let n_e = scene.normal_in_endpoint;
     // The wing normal is an endpoint axis (the payload is level, lugs up): K_A on it, the
-    // thesis's 7.0e-5 on the two others.
-    let axis = (0..3)
-        .max_by(|a, b| n_e[*a].abs().total_cmp(&n_e[*b].abs()))
-        .unwrap_or(1);
-    config.admittance.translational = [p.controller.other_admittance; 3];
-    config.admittance.translational[axis] = ka;
+    // others as configured.
+    config.admittance.translational[scene.normal_axis] = ka;
     let load_cells = config.actuation.load_cells();
-    let mut ctrl = Controller::configure(model.clone(), config).map_err(|e| failed("controller", e))?;
+    let mut ctrl =
+        Controller::configure(model.clone(), config).map_err(|e| failed("controller", e))?;
     let mut meas = Measurements::new(model, load_cells);
     let mut cmd = Commands::new(model);
     plant.read(&mut meas);
@@ -255,8 +240,7 @@ pub fn run_trial(p: &StabilityParams, scene: &Scene, ka: f64) -> Result<Trial, R
     let max_samples = (t.max_duration_s / dt).round() as usize;
     for k in 0..max_samples {
         let time = plant.time_s();
-        let ramp =
-            crate::experiments::insertion::params::ramp(time, p.push.start_s, p.push.ramp_s);
+        let ramp = crate::experiments::insertion::params::ramp(time, p.push.start_s, p.push.ramp_s);
         plant.set_handle_wrench(IoWrench {
             force: Vector3::y() * p.push.force_n * ramp,
             torque: Vector3::zeros(),
