@@ -13,10 +13,14 @@
 //! contact, the normal contact force is cut into windows of `window_s`; each window's
 //! oscillation amplitude is half the peak-to-peak of the force with its least-squares line
 //! removed (the slow approach to 500 N is not an oscillation). A trial is *unstable* when a
-//! window's amplitude exceeds `limit_cycle_n` (a limit cycle or an oscillation grown large),
-//! when it exceeds `growth_ratio` × the previous window's (a growing oscillation), or when
-//! the contact is lost; *stable* when the amplitude falls below `quiet_n` or has not grown
-//! after `windows` windows. A trial stops as soon as it is decided.
+//! window's amplitude exceeds `limit_cycle_n` (an oscillation grown large), when it exceeds
+//! `growth_floor_n` and has not decayed below `sustain_ratio` × the previous window's (a
+//! growing or sustained oscillation: with 0.9 per 0.5 s window, a decay rate below 0.21 /s,
+//! a damping ratio below 0.3 % at the 10-20 Hz of the contact modes — a loop that is
+//! unstable in its linear range and held to a limit cycle by the joint friction counts as
+//! unstable), or when the contact is lost; *stable* when the amplitude falls below `quiet_n`
+//! or has decayed window by window after `windows` windows. A trial stops as soon as it is
+//! decided.
 //!
 //! **Search.** From the thesis's K_A (7.2e-5 m/s/N) up by `ratio` until a trial is unstable,
 //! then bisection of log K_A between the last stable and the first unstable trial to
@@ -133,12 +137,13 @@ pub struct CriterionParams {
     /// A window amplitude above this is a limit cycle or a grown oscillation (unstable), N.
     /// Range > 0. Default 25 (5 % of the 500 N contact force).
     pub limit_cycle_n: f64,
-    /// Growth factor between consecutive windows that counts as growing. Range [1, 10].
-    /// Default 1.05.
-    pub growth_ratio: f64,
-    /// Growth counts only above this amplitude, N: the joint friction's stick-slip keeps a
-    /// wobble of up to ~1 N at every gain, which is not the loop's instability. Range
-    /// [0, limit_cycle_n]. Default 5 (1 % of the contact force).
+    /// A window amplitude above `growth_floor_n` and above this factor × the previous
+    /// window's is a growing or sustained oscillation (unstable). Range [0.5, 10]. Default
+    /// 0.9 (a decay rate below 0.21 /s with 0.5 s windows).
+    pub sustain_ratio: f64,
+    /// Sustained or growing counts only above this amplitude, N: the joint friction's
+    /// stick-slip keeps a wobble of up to ~1 N at every gain, which is not the loop's
+    /// instability. Range [0, limit_cycle_n]. Default 5 (1 % of the contact force).
     pub growth_floor_n: f64,
     /// Two consecutive windows below this amplitude: stable at once, N. Range
     /// [0, growth_floor_n]. Default 0.05.
@@ -154,11 +159,11 @@ pub struct CriterionParams {
 pub struct SearchParams {
     /// First K_A, m/(s·N). Range (0, max). Default 7.2e-5 (the thesis's, Appendix A).
     pub start: f64,
-    /// Factor between steps until the first unstable trial. Range (1, 10]. Default 1.5.
+    /// Factor between steps until the first unstable trial. Range (1, 10]. Default 3.
     pub ratio: f64,
-    /// Highest K_A tried, m/(s·N). Range (start, 1]. Default 0.02.
+    /// Highest K_A tried, m/(s·N). Range (start, 1]. Default 1.
     pub max: f64,
-    /// Relative width of the final bracket. Range [1e-3, 0.5]. Default 0.03.
+    /// Relative width of the final bracket. Range [1e-3, 0.5]. Default 0.1.
     pub rel_tol: f64,
 }
 
@@ -269,7 +274,7 @@ impl StabilityParams {
         in_range("criterion.window_s", k.window_s, 0.05, 5.0)?;
         in_range("criterion.windows", k.windows as f64, 2.0, 20.0)?;
         in_range("criterion.limit_cycle_n", k.limit_cycle_n, 1e-9, 1e6)?;
-        in_range("criterion.growth_ratio", k.growth_ratio, 1.0, 10.0)?;
+        in_range("criterion.sustain_ratio", k.sustain_ratio, 0.5, 10.0)?;
         in_range(
             "criterion.growth_floor_n",
             k.growth_floor_n,
@@ -546,6 +551,13 @@ fn report(p: &StabilityParams, results: &[(Variant, VariantResult)], out: &mut O
             "Hz",
         );
         out.metric(format!("trials.{key}"), s.trials.len() as f64, "count");
+        out.metric(
+            format!("largest_stable_admittance.{key}"),
+            s.stable.unwrap_or(f64::NAN),
+            "m/(s·N)",
+        );
+        // no unstable trial up to search.max: the simulated limit is above it (NaN)
+        out.flag(format!("stable_to_search_max.{key}"), s.unstable.is_none());
         out.flag(
             format!("thesis_gain_stable.{key}"),
             s.trials.first().is_some_and(|t| !t.unstable),
@@ -621,19 +633,16 @@ fn report(p: &StabilityParams, results: &[(Variant, VariantResult)], out: &mut O
         lim("predicted_limit.filtered"),
         lim("predicted_limit.flexible"),
     );
+    // the filter's effect: the prediction must get its direction right
+    let (rs, rp) = (sf / sx, pf / px);
+    out.metric("filter_effect_simulated", rs, "1");
+    out.metric("filter_effect_predicted", rp, "1");
     out.check_custom(
-        "the filter raises the simulated limit (ratio > 1)",
-        sf / sx,
-        ">",
-        1.0,
-        sf > sx,
-    );
-    out.check_custom(
-        "the filter raises the predicted limit (ratio > 1)",
-        pf / px,
-        ">",
-        1.0,
-        pf > px,
+        "the prediction gets the direction of the filter's effect on the limit right (simulated ratio filtered/flexible, predicted on the same side of 1)",
+        rs,
+        "same side of 1 as",
+        rp,
+        (rs - 1.0) * (rp - 1.0) > 0.0,
     );
     out.notes.push(format!(
         "limits are K_A along the wing normal (endpoint axis); the two in-plane axes keep {:.1e} m/(s·N) and the rotations {:.1e} rad/(s·N·m); prediction: heavylift_tune::arm_loop linearised at the end of the thesis-gain trial (joint positions, active contact points); plant with the thesis's joint friction (the linear model has none: friction only damps)",

@@ -197,15 +197,22 @@ pub fn decide(c: &CriterionParams, amps: &[f64], last: bool) -> Option<(bool, &'
     }
     if amps.len() >= 2 {
         let prev = amps[amps.len() - 2];
-        if a > c.growth_floor_n && a > c.growth_ratio * prev {
-            return Some((true, "growing oscillation"));
+        if a > c.growth_floor_n && a > c.sustain_ratio * prev {
+            return Some((
+                true,
+                if a > prev {
+                    "growing oscillation"
+                } else {
+                    "sustained oscillation"
+                },
+            ));
         }
         if a < c.quiet_n && prev < c.quiet_n {
             return Some((false, "quiet"));
         }
     }
     if last {
-        return Some((false, "no growth above the floor"));
+        return Some((false, "decaying or below the floor"));
     }
     None
 }
@@ -331,4 +338,66 @@ pub fn run_trial(p: &StabilityParams, scene: &Scene, ka: f64) -> Result<Trial, R
         "K_A = {ka:.3e}: undecided after timing.max_duration_s = {} s (first contact {:?})",
         t.max_duration_s, first_contact
     )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn criterion() -> CriterionParams {
+        CriterionParams {
+            settle_s: 0.5,
+            window_s: 0.5,
+            windows: 4,
+            limit_cycle_n: 25.0,
+            sustain_ratio: 0.9,
+            growth_floor_n: 5.0,
+            quiet_n: 0.05,
+            contact_lost_n: 1.0,
+        }
+    }
+
+    #[test]
+    fn amplitude_removes_the_trend() {
+        let ramp: Vec<f64> = (0..100).map(|i| 3.0 * i as f64).collect();
+        assert!(amplitude(&ramp) < 1e-9);
+        let sine: Vec<f64> = (0..1000)
+            .map(|i| 100.0 + 0.5 * i as f64 + 2.0 * (i as f64 * 0.1).sin())
+            .collect();
+        assert!(
+            (amplitude(&sine) - 2.0).abs() < 0.15,
+            "{}",
+            amplitude(&sine)
+        );
+    }
+
+    #[test]
+    fn criterion_verdicts() {
+        let c = criterion();
+        // the first window (the impact's ringing) is only a reference
+        assert_eq!(decide(&c, &[40.0], false), None);
+        // a large oscillation after it
+        assert_eq!(decide(&c, &[40.0, 30.0], false).map(|d| d.0), Some(true));
+        // a friction-held limit cycle above the floor: sustained, unstable
+        assert_eq!(
+            decide(&c, &[20.0, 13.4, 13.2], false),
+            Some((true, "sustained oscillation"))
+        );
+        assert_eq!(
+            decide(&c, &[2.0, 6.0], false),
+            Some((true, "growing oscillation"))
+        );
+        // the open structural mode's ring-down (0.64 per window) is stable
+        assert_eq!(decide(&c, &[25.0, 16.0, 10.2], false), None);
+        assert_eq!(
+            decide(&c, &[25.0, 16.0, 10.2, 6.5], true),
+            Some((false, "decaying or below the floor"))
+        );
+        // a wobble below the floor never counts, however it varies
+        assert_eq!(decide(&c, &[1.0, 4.0, 4.5], false), None);
+        assert_eq!(
+            decide(&c, &[1.0, 0.01, 0.02], false),
+            Some((false, "quiet"))
+        );
+    }
 }
