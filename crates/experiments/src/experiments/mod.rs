@@ -44,5 +44,8 @@ pub static ALL: &[ExperimentEntry] = &[
 ];
 
 /// The experiments that can be swept over their `[envelope]` (`heavylift sweep`).
-pub static SWEEPABLE: &[crate::sweep::SweepEntry] =
-    &[insertion::ALIGNED_SWEEP, insertion::MISALIGNED_SWEEP];
+pub static SWEEPABLE: &[crate::sweep::SweepEntry] = &[
+    insertion::ALIGNED_SWEEP,
+    insertion::MISALIGNED_SWEEP,
+    adept_insertion::TWO_LUG_SWEEP,
+];

@@ -103,6 +103,12 @@ pub struct OperatorParams {
     /// Slide speed across the slot, m/s. Range (0, 0.2]. Default 0.025 (a lug crossing the
     /// slot's few millimetres of clearance must rise into it before the far wall).
     pub slide_speed_m_s: f64,
+    /// A steady sideways push towards the slot during the slide, on top of the push that
+    /// follows the aim: a person leans into the slide rather than waiting for the aim's lag
+    /// to build up the push that breaks the surface's friction, N. Range [0, max_force_n].
+    /// Default 0 (optional in the TOML).
+    #[serde(default)]
+    pub slide_push_n: f64,
     /// With a lug over the slot, the slide waits for the payload when it lags the aim by
     /// this much; lagging that much for `dwell_s` is a lug caught by the slot, m. Range
     /// (0, 0.1]. Default 0.02.
@@ -161,6 +167,7 @@ impl Default for OperatorParams {
             press_force_n: 100.0,
             slide_press_force_n: 80.0,
             slide_speed_m_s: 0.025,
+            slide_push_n: 0.0,
             catch_lag_m: 0.02,
             catch_window_m: 0.004,
             insert_force_n: 100.0,
@@ -197,6 +204,7 @@ impl OperatorParams {
         for (f, v) in [
             ("press_force_n", self.press_force_n),
             ("slide_press_force_n", self.slide_press_force_n),
+            ("slide_push_n", self.slide_push_n),
             ("insert_force_n", self.insert_force_n),
             ("forward_force_n", self.forward_force_n),
             ("hold_force_n", self.hold_force_n),
@@ -252,13 +260,20 @@ pub struct TaskKnowledge {
     pub handle_payload: Point3<f64>,
 }
 
-/// The controller as the operator has learned to feel it: free-space speed per push.
+/// The controller as the operator has learned to feel it: free-space speed per push, and
+/// how far the payload gives at once under a turn of the handle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Feel {
     /// Endpoint speed per newton of handle force, m/(s·N) (`k_U·K_At`).
     pub translational_m_s_per_n: f64,
     /// Angular speed per newton-metre of handle torque, rad/(s·N·m) (`k_U·K_Ar`).
     pub rotational_rad_s_per_nm: f64,
+    /// Immediate turn per newton-metre of handle torque, rad/(N·m): the compliance of the
+    /// wrist's servo when the push loads the arm (the AdeptOne's joint 4 holds its set point
+    /// with `k_p` = 5 N·m/rad, so a 1 N·m twist turns the payload ~11° at once, against the
+    /// admittance's 0.6°/s). 0: none (the full-scale arm, whose wrist servos are stiff).
+    /// Range [0, 10]. The operator then turns by integrating its torque (module doc).
+    pub rotational_compliance_rad_per_nm: f64,
 }
 
 /// The operator's phase.
@@ -358,6 +373,9 @@ pub struct Operator {
     side: f64,
     slide_target: f64,
     pivot: usize,
+    /// The lug that touches first (the longer one, from [`TaskKnowledge::seat_depth_m`]), or
+    /// `None` when both are alike: the operator then steers the lugs' middle.
+    lead: Option<usize>,
     along_hold: f64,
     retries: u32,
     feel: Feel,
@@ -366,12 +384,23 @@ pub struct Operator {
     out_torque: Vector3<f64>,
     /// Base ← slot rotation of the last frame (to express the push in the base frame).
     slot_rotation: UnitQuaternion<f64>,
+    /// The twist held on a compliant wrist (slot axes), N·m
+    /// ([`Feel::rotational_compliance_rad_per_nm`]).
+    twist: Vector3<f64>,
 }
 
 impl Operator {
     /// An operator with `params` (already validated), knowing `task` and `feel`.
     pub fn new(params: OperatorParams, task: TaskKnowledge, feel: Feel) -> Self {
         let wc = params.crossover_rad_s;
+        let [d0, d1] = task.seat_depth_m;
+        let lead = if d1 - d0 > params.drop_m {
+            Some(1)
+        } else if d0 - d1 > params.drop_m {
+            Some(0)
+        } else {
+            None
+        };
         Self {
             p: params,
             task,
@@ -387,6 +416,7 @@ impl Operator {
             side: 1.0,
             slide_target: 0.0,
             pivot: 0,
+            lead,
             along_hold: 0.0,
             retries: 0,
             feel,
@@ -394,6 +424,7 @@ impl Operator {
             out_force: Vector3::zeros(),
             out_torque: Vector3::zeros(),
             slot_rotation: UnitQuaternion::identity(),
+            twist: Vector3::zeros(),
         }
     }
 
@@ -489,7 +520,32 @@ impl Operator {
         };
         let dt = self.last_t.map_or(0.0, |t0| (t - t0).max(0.0));
         let (f_slot, tau_slot) = self.decide(&e, t, dt);
+        let tau_slot = self.on_compliant_wrist(tau_slot, dt);
         self.emit(f_slot, tau_slot, s)
+    }
+
+    /// The torque that turns the payload as `tau_rigid` would on a rigid wrist. The phases
+    /// ask for a turn rate `a·tau_rigid` (`a` = [`Feel::rotational_rad_s_per_nm`]); on a wrist
+    /// of compliance `c` the payload turns by `a/s + c` per unit torque, so the operator
+    /// inverts that (McRuer: a person facing a gain-like element integrates): `c·τ̇ + a·τ =
+    /// a·tau_rigid`, the twist held within `max_torque_nm`, let go when the phase applies
+    /// none. With `c` = 0 this is `tau_rigid` itself.
+    fn on_compliant_wrist(&mut self, tau_rigid: Vector3<f64>, dt: f64) -> Vector3<f64> {
+        let c = self.feel.rotational_compliance_rad_per_nm;
+        if c <= 0.0 {
+            return tau_rigid;
+        }
+        if matches!(self.phase, Phase::Wait | Phase::GaveUp) {
+            self.twist = Vector3::zeros();
+            return self.twist;
+        }
+        let a = self.feel.rotational_rad_s_per_nm;
+        self.twist += (tau_rigid - self.twist) * (a / c * dt).min(1.0);
+        let n = self.twist.norm();
+        if n > self.p.max_torque_nm {
+            self.twist *= self.p.max_torque_nm / n;
+        }
+        self.twist
     }
 
     /// The wanted push in slot axes, and the phase transitions.
@@ -497,8 +553,13 @@ impl Operator {
         let p = self.p;
         let task = self.task;
         let mid = 0.5 * (e.tips[0] + e.tips[1]);
+        // What is steered across the slot: the leading lug, or the lugs' middle.
+        let guide = self.lead.map_or(mid.x, |i| e.tips[i].x);
         let depth = [e.tips[0].y, e.tips[1].y];
-        let lug_in = [depth[0] > p.drop_m, depth[1] > p.drop_m];
+        // A lug is in when it is seen below the surface and within the slot's width (a lug
+        // beside a narrow rail also hangs below its top).
+        let within = task.slot_half_width_m + p.catch_window_m;
+        let lug_in = [0, 1].map(|i| depth[i] > p.drop_m && e.tips[i].x.abs() < within);
         let both_in = lug_in[0] && lug_in[1];
         let level = self.level_torque(e);
         let x_aim = task.slot_half_width_m + task.lug_half_width_m + p.aim_margin_m;
@@ -508,12 +569,12 @@ impl Operator {
             Phase::Wait => {
                 tau = Vector3::zeros();
                 if t >= p.start_s {
-                    self.start_approach(mid, t);
+                    self.start_approach(guide, mid.z, t);
                 }
             }
             Phase::Approach => {
                 let target = Vector3::new(self.side * x_aim, -p.standoff_m, self.along_hold);
-                let err = target - mid;
+                let err = Vector3::new(target.x - guide, target.y - mid.y, target.z - mid.z);
                 f = (err - e.mid_rate * p.lead_s) * self.kp;
                 // Across and turned as aimed; the height only matters for the contact that
                 // comes next, and the pitch and roll are levelled by the surface there.
@@ -525,7 +586,7 @@ impl Operator {
             }
             Phase::Contact => {
                 f = Vector3::new(
-                    (self.side * x_aim - mid.x) * self.kp,
+                    (self.side * x_aim - guide) * self.kp,
                     p.press_force_n,
                     (self.along_hold - mid.z) * self.kp,
                 );
@@ -536,7 +597,7 @@ impl Operator {
                 if both_in {
                     self.enter(Phase::PushIn, t);
                 } else if self.held(touching, t) || t - self.phase_since > p.stuck_s {
-                    self.slide_target = mid.x;
+                    self.slide_target = guide;
                     self.enter(Phase::Slide, t);
                 }
             }
@@ -548,15 +609,24 @@ impl Operator {
                 // A lug can catch only where it can dip into the slot: its centre line within
                 // the clearance (plus a margin for what is seen) of the slot's centre line.
                 let window = task.slot_half_width_m - task.lug_half_width_m + p.catch_window_m;
-                let over = (0..2)
-                    .filter(|&i| e.tips[i].x.abs() < window)
-                    .min_by(|&a, &b| e.tips[a].x.abs().total_cmp(&e.tips[b].x.abs()));
-                let lag = self.side * (mid.x - self.slide_target);
+                let over = match self.lead {
+                    Some(i) => (e.tips[i].x.abs() < window).then_some(i),
+                    None => (0..2)
+                        .filter(|&i| e.tips[i].x.abs() < window)
+                        .min_by(|&a, &b| e.tips[a].x.abs().total_cmp(&e.tips[b].x.abs())),
+                };
+                let lag = self.side * (guide - self.slide_target);
                 if over.is_none() || lag < p.catch_lag_m {
                     self.slide_target -= self.side * p.slide_speed_m_s * dt;
                 }
+                // Leaning into the slide, but not once a lug over the slot lags (caught).
+                let lean = if over.is_some() && lag >= p.catch_lag_m {
+                    0.0
+                } else {
+                    -self.side * p.slide_push_n
+                };
                 f = Vector3::new(
-                    (self.slide_target - mid.x) * self.kp,
+                    (self.slide_target - guide) * self.kp + lean,
                     p.slide_press_force_n,
                     (self.along_hold - mid.z) * self.kp,
                 );
@@ -569,14 +639,14 @@ impl Operator {
                     // rotate slightly about the lug").
                     self.pivot = over.unwrap_or(0);
                     self.enter(Phase::Engage, t);
-                } else if -self.side * mid.x > x_aim - 0.5 * p.aim_margin_m {
+                } else if -self.side * guide > x_aim - 0.5 * p.aim_margin_m {
                     // Past the slot on the other side without a catch: slide back from here.
                     self.retries += 1;
                     if self.retries > p.max_retries {
                         self.enter(Phase::GaveUp, t);
                     } else {
                         self.side = -self.side;
-                        self.slide_target = mid.x;
+                        self.slide_target = guide;
                         self.enter(Phase::Slide, t);
                     }
                 }
@@ -625,8 +695,9 @@ impl Operator {
                 }
             }
             Phase::Seated => {
-                // Still pushing in, level and centred.
-                f = Vector3::new(-mid.x * self.kp, p.hold_force_n, 0.0);
+                // Still pushing in, level and centred (and forward, where the task ends
+                // fully forward).
+                f = Vector3::new(-mid.x * self.kp, p.hold_force_n, p.forward_force_n);
             }
             Phase::BackOff => {
                 f = Vector3::new(0.0, -p.press_force_n, 0.0);
@@ -635,7 +706,7 @@ impl Operator {
                     if self.retries > p.max_retries {
                         self.enter(Phase::GaveUp, t);
                     } else {
-                        self.start_approach(mid, t);
+                        self.start_approach(guide, mid.z, t);
                     }
                 } else if t - self.phase_since > p.stuck_s * 2.0 {
                     self.enter(Phase::GaveUp, t);
@@ -648,15 +719,17 @@ impl Operator {
         (f, tau)
     }
 
-    fn start_approach(&mut self, mid: Vector3<f64>, t: f64) {
-        self.side = if mid.x.abs() > 1e-3 {
-            mid.x.signum()
+    /// Starts an approach from `x` across (the steered point) and `z` along (the lugs'
+    /// middle), slot frame, m.
+    fn start_approach(&mut self, x: f64, z: f64, t: f64) {
+        self.side = if x.abs() > 1e-3 {
+            x.signum()
         } else if self.retries % 2 == 0 {
             1.0
         } else {
             -1.0
         };
-        self.along_hold = self.task.along_target_m.unwrap_or(mid.z);
+        self.along_hold = self.task.along_target_m.unwrap_or(z);
         self.enter(Phase::Approach, t);
     }
 
@@ -811,6 +884,7 @@ mod tests {
         let feel = Feel {
             translational_m_s_per_n: 3.5e-4,
             rotational_rad_s_per_nm: 3.5e-4,
+            rotational_compliance_rad_per_nm: 0.0,
         };
         for (x0, yaw_deg) in [(-0.1, 2.0_f64), (0.12, -3.0), (0.0, 0.5)] {
             let mut toy = Toy {
@@ -860,6 +934,7 @@ mod tests {
         let feel = Feel {
             translational_m_s_per_n: 3.5e-4,
             rotational_rad_s_per_nm: 3.5e-4,
+            rotational_compliance_rad_per_nm: 0.0,
         };
         let params = OperatorParams::default();
         let mut a = Operator::new(params, task(), feel);

@@ -80,6 +80,7 @@
 
 pub mod compliance;
 pub mod impact;
+pub mod operated;
 pub mod params;
 pub mod rig;
 pub mod scene;
@@ -88,6 +89,15 @@ pub mod two_lug;
 pub use compliance::{CHAMFER_ENTRY as CHAMFER_INSERTION, CORNER_ENTRY as CORNER_SETTLING};
 pub use impact::{HORIZONTAL_ENTRY as HORIZONTAL_IMPACT, VERTICAL_ENTRY as VERTICAL_IMPACT};
 pub use two_lug::{INSERTION_ENTRY as TWO_LUG_INSERTION, SLOT_ENTRY as SLOT_SLIDING};
+
+/// `heavylift sweep adept-two-lug-insertion`: trials of the perceiving operator over the
+/// experiment's `[envelope]` ([`operated`]).
+pub const TWO_LUG_SWEEP: crate::sweep::SweepEntry = crate::sweep::SweepEntry {
+    name: "adept-two-lug-insertion",
+    start_plane_axes: ["start across the rail, m", "start yaw, deg"],
+    trial: operated::trial,
+    detail: operated::trial_detail,
+};
 
 #[cfg(test)]
 mod tests {

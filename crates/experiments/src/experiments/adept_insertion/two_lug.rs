@@ -169,7 +169,7 @@ fn lug_geometry_stepped(
 }
 
 /// Lug tip centres (front, rear) in the payload frame, the rear lug `rear_extra` longer.
-fn lug_tips(p: &TwoLugRailParams, rear_extra: f64) -> [Point3<f64>; 2] {
+pub(crate) fn lug_tips(p: &TwoLugRailParams, rear_extra: f64) -> [Point3<f64>; 2] {
     let y = p.lug_top_y();
     let z = 0.5 * p.lug_spacing_m;
     [Point3::new(0.0, y, z), Point3::new(0.0, y + rear_extra, -z)]
@@ -995,8 +995,59 @@ pub struct InsertionParams {
     pub success: InsertionSuccess,
     /// Pass limits.
     pub checks: InsertionChecks,
-    /// Randomised starts, reported for information.
+    /// Randomised starts of the scripted user, reported for information.
     pub trials: InsertionTrials,
+    /// heavylift's insertion mode for the operator's runs and the sweep trials.
+    pub operated_controller: super::operated::AdeptOperatedController,
+    /// The perceiving operator (AdeptOne scale; [`crate::operator`]).
+    pub operator: crate::operator::OperatorParams,
+    /// What a sweep trial draws (`heavylift sweep adept-two-lug-insertion`).
+    pub envelope: crate::experiments::insertion::operated::EnvelopeParams,
+}
+
+/// The perceiving operator at the AdeptOne's scale (the `[operator]` defaults of the TOML).
+pub fn adept_operator() -> crate::operator::OperatorParams {
+    crate::operator::OperatorParams {
+        max_force_n: 20.0,
+        max_torque_nm: 2.0,
+        rotate_axes: [false, true, false],
+        start_s: 0.7,
+        standoff_m: 0.005,
+        aim_margin_m: 0.002,
+        press_force_n: 3.0,
+        slide_press_force_n: 3.0,
+        slide_speed_m_s: 0.005,
+        catch_lag_m: 0.003,
+        catch_window_m: 0.002,
+        insert_force_n: 3.0,
+        forward_force_n: 2.0,
+        hold_force_n: 3.0,
+        align_tolerance_m: 0.004,
+        align_tolerance_deg: 1.0,
+        level_tolerance_deg: 2.0,
+        approach_max_s: 4.0,
+        drop_m: 0.003,
+        seat_tolerance_m: 0.002,
+        stuck_s: 2.0,
+        ..crate::operator::OperatorParams::default()
+    }
+}
+
+/// The sweep envelope at the AdeptOne's scale: the full-scale starts halved (the
+/// mock-up is half scale, Appendix F), the yaw only, forces a tenth.
+pub fn adept_envelope() -> crate::experiments::insertion::operated::EnvelopeParams {
+    crate::experiments::insertion::operated::EnvelopeParams {
+        offset_m: [0.05, 0.015, 0.05],
+        misalignment_deg: [0.0, 5.0, 0.0],
+        min_clearance_m: 0.005,
+        force_noise_n: [0.0, 0.2],
+        torque_noise_nm: [0.0, 0.02],
+        force_drift_n: 0.5,
+        torque_drift_nm: 0.05,
+        payload_com_error_m: 0.01,
+        max_duration_s: 20.0,
+        ..Default::default()
+    }
 }
 
 fn step(
@@ -1069,13 +1120,18 @@ impl Default for InsertionParams {
                 along_jitter_m: 0.005,
                 height_jitter_m: 0.005,
             },
+            operated_controller: super::operated::AdeptOperatedController {
+                user_torque_gain: None,
+            },
+            operator: adept_operator(),
+            envelope: adept_envelope(),
         }
     }
 }
 
 impl InsertionParams {
     /// The settings of the run.
-    fn settings(&self) -> RunSettings {
+    pub(crate) fn settings(&self) -> RunSettings {
         RunSettings::new(
             self.seed,
             self.contact_gain,
@@ -1165,27 +1221,28 @@ impl InsertionParams {
             1e-6,
             60.0,
         )?;
-        self.trials.validate()
+        self.trials.validate()?;
+        super::operated::validate(self)
     }
 }
 
 /// Per-lug state in the rail's mating frame at one sample.
 #[derive(Clone, Copy, Debug)]
-struct LugState {
+pub(crate) struct LugState {
     /// Tip depth below the rail surface, m.
-    depth: f64,
+    pub(crate) depth: f64,
     /// Across offset from the pocket centre line, m.
-    across: f64,
+    pub(crate) across: f64,
 }
 
 /// One insertion run and what its metrics need.
-struct InsertionRun {
-    rec: RunRecord,
-    starts: Vec<f64>,
-    mating: Isometry3<f64>,
-    tips: [Point3<f64>; 2],
-    yaw0: f64,
-    lumped: usize,
+pub(crate) struct InsertionRun {
+    pub(crate) rec: RunRecord,
+    pub(crate) starts: Vec<f64>,
+    pub(crate) mating: Isometry3<f64>,
+    pub(crate) tips: [Point3<f64>; 2],
+    pub(crate) yaw0: f64,
+    pub(crate) lumped: usize,
 }
 
 /// The scene of one AdeptOne two-lug insertion: the rig (robot, start pose, contact with
@@ -1208,6 +1265,24 @@ pub struct InsertionScene {
     pub model: heavylift_model::Model,
 }
 
+/// The payload's start pose in the rail's mating frame for `s`, and its yaw about the
+/// (downward) mating y, rad: the lug offsets across give the yaw, the rear (longer) lug is
+/// `height` above the surface, `along` from fully forward.
+pub(crate) fn start_in_mating(p: &InsertionParams, s: &InsertionStart) -> (Isometry3<f64>, f64) {
+    let spacing = p.two_lug.lug_spacing_m;
+    let yaw0 = ((s.front_lug_offset_m - s.rear_lug_offset_m) / spacing).asin();
+    let x0 = 0.5 * (s.front_lug_offset_m + s.rear_lug_offset_m);
+    let payload_in_mating = Isometry3::from_parts(
+        Translation3::new(
+            x0,
+            -p.two_lug.lug_top_y() - p.rear_lug_extra_m - s.height_m,
+            s.along_m,
+        ),
+        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), yaw0),
+    );
+    (payload_in_mating, yaw0)
+}
+
 /// Builds the scene of `p` with the plant options and controller settings given (the
 /// experiment runs it with friction and without; the operator station steps it live).
 pub fn insertion_scene(
@@ -1216,30 +1291,35 @@ pub fn insertion_scene(
     plant: PlantOptions,
     controller: ControllerParams,
 ) -> Result<InsertionScene, RunError> {
-    let extra = p.rear_lug_extra_m;
-    let mut geometry = lug_geometry_stepped(&p.two_lug, extra)?;
-    let rig = side_contact_rig(base, &p.payload, &p.placement, &mut geometry)?;
-    let s = &p.start;
-    let spacing = p.two_lug.lug_spacing_m;
-    let yaw0 = ((s.front_lug_offset_m - s.rear_lug_offset_m) / spacing).asin();
-    let x0 = 0.5 * (s.front_lug_offset_m + s.rear_lug_offset_m);
-    // Payload in the rail frame: x0 across, the rear (longer) lug `height` above the surface,
-    // `along` from fully forward, yawed about the (downward) mating y by yaw0.
-    let payload_in_mating = Isometry3::from_parts(
-        Translation3::new(x0, -p.two_lug.lug_top_y() - extra - s.height_m, s.along_m),
-        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), yaw0),
-    );
-    let mating = rig.payload_start * payload_in_mating.inverse();
-    let rail = keyed("two_lug", p.two_lug.build_rail(mating))?;
-    let contact = contact_model(Environment::new().with(rail), geometry, p.contact)?;
-    // The payload is aligned with the rail at the start yaw turned back by yaw0: the mating
-    // y axis is base −z, so the payload's rotation by yaw0 about it is −yaw0 about base z.
-    let aligned_yaw = p.placement.yaw_start_rad + yaw0;
+    let (payload_in_mating, yaw0) = start_in_mating(p, &p.start);
     let settings = RunSettings {
         plant,
         controller,
         ..p.settings()
     };
+    insertion_scene_at(p, base, settings, p.contact, payload_in_mating, yaw0)
+}
+
+/// The scene with the payload starting at `payload_in_mating` (the rail is placed relative
+/// to the arm's start pose, [`PlacementParams`]), turned by `yaw0` (rad) from the rail's
+/// line, with the contact `contact_params` (the operator's randomised trials).
+pub(crate) fn insertion_scene_at(
+    p: &InsertionParams,
+    base: &heavylift_model::Model,
+    settings: RunSettings,
+    contact_params: ContactParams,
+    payload_in_mating: Isometry3<f64>,
+    yaw0: f64,
+) -> Result<InsertionScene, RunError> {
+    let extra = p.rear_lug_extra_m;
+    let mut geometry = lug_geometry_stepped(&p.two_lug, extra)?;
+    let rig = side_contact_rig(base, &p.payload, &p.placement, &mut geometry)?;
+    let mating = rig.payload_start * payload_in_mating.inverse();
+    let rail = keyed("two_lug", p.two_lug.build_rail(mating))?;
+    let contact = contact_model(Environment::new().with(rail), geometry, contact_params)?;
+    // The payload is aligned with the rail at the start yaw turned back by yaw0: the mating
+    // y axis is base −z, so the payload's rotation by yaw0 about it is −yaw0 about base z.
+    let aligned_yaw = p.placement.yaw_start_rad + yaw0;
     Ok(InsertionScene {
         spec: rig.spec(contact, settings, false),
         mating,
@@ -1283,7 +1363,7 @@ fn insert_once(
 }
 
 /// The lug states of a sample in the rail frame.
-fn lug_states(r: &InsertionRun, x: &Sample) -> [LugState; 2] {
+pub(crate) fn lug_states(r: &InsertionRun, x: &Sample) -> [LugState; 2] {
     let pm = r.mating.inverse() * x.payload_world;
     r.tips.map(|t| {
         let v = pm * t;
@@ -1297,7 +1377,7 @@ fn lug_states(r: &InsertionRun, x: &Sample) -> [LugState; 2] {
 /// Records the metrics of one insertion run under `suffix` (`""` or `".frictionless"`).
 /// Whether the run ended inserted (by geometry), and the insertion time (from the user's
 /// first push to the start of the final inserted stretch; NaN if not inserted).
-fn insertion_outcome(r: &InsertionRun, p: &InsertionParams) -> (bool, f64) {
+pub(crate) fn insertion_outcome(r: &InsertionRun, p: &InsertionParams) -> (bool, f64) {
     let m_inv = r.mating.inverse();
     let inserted_since = holds_from(&r.rec, |x| {
         inserted_at(p, &m_inv, &r.tips, &x.payload_world)
@@ -1339,7 +1419,7 @@ pub fn inserted_at(
 }
 
 /// The largest contact force of a run, N.
-fn peak_contact_force(r: &InsertionRun) -> f64 {
+pub(crate) fn peak_contact_force(r: &InsertionRun) -> f64 {
     r.rec
         .samples
         .iter()
@@ -1592,12 +1672,19 @@ fn insertion_outputs(out: &mut Outcome, r: &InsertionRun, p: &InsertionParams) {
         "Figure 71: the scripted user's wrench and the contact force",
         &forces,
     ));
-    let m = m_inv;
+    out.series.push(insertion_series(r, "two_lug_insertion"));
+}
+
+/// The recorded series of an insertion run (the rig's columns and the lugs' state in the
+/// rail frame).
+pub(crate) fn insertion_series(r: &InsertionRun, name: &str) -> crate::Series {
+    let rec = &r.rec;
+    let m = r.mating.inverse();
     let rows: Vec<Vec<f64>> = rec
         .samples
         .iter()
         .map(|s| {
-            let l = lugs(s);
+            let l = lug_states(r, s);
             let pm = m * s.payload_world;
             vec![
                 l[0].depth,
@@ -1611,8 +1698,8 @@ fn insertion_outputs(out: &mut Outcome, r: &InsertionRun, p: &InsertionParams) {
             ]
         })
         .collect();
-    out.series.push(series(
-        "two_lug_insertion",
+    series(
+        name,
         rec,
         &[
             "front_lug_depth_m",
@@ -1625,5 +1712,5 @@ fn insertion_outputs(out: &mut Outcome, r: &InsertionRun, p: &InsertionParams) {
             "contacts_rear_lug",
         ],
         |i, _| rows.get(i).cloned().unwrap_or_default(),
-    ));
+    )
 }

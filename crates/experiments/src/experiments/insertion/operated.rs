@@ -410,6 +410,7 @@ pub fn feel(p: &SlotParams) -> Feel {
     Feel {
         translational_m_s_per_n: c.user_gain * min(c.translational_admittance),
         rotational_rad_s_per_nm: c.user_torque_gain * min(c.rotational_admittance),
+        rotational_compliance_rad_per_nm: 0.0,
     }
 }
 
