@@ -1017,6 +1017,7 @@ pub fn adept_operator() -> crate::operator::OperatorParams {
         press_force_n: 3.0,
         slide_press_force_n: 3.0,
         slide_speed_m_s: 0.005,
+        slide_push_n: 1.5,
         catch_lag_m: 0.003,
         catch_window_m: 0.002,
         insert_force_n: 3.0,
