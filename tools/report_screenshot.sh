@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Render the report's index.html in headless Chromium (Debian package `chromium`), take a
 # screenshot, and check that every experiment of summary.json has its section and its plots
-# in the rendered DOM and that the page logged no console errors.
+# (linked SVG files) in the rendered DOM and that the page logged no console errors.
 #
 # Usage: tools/report_screenshot.sh [REPORT_DIR]   (default: report)
 # Install Chromium first if needed: apt-get install -y chromium
@@ -35,9 +35,9 @@ for name, res in summary["experiments"].items():
         print(f"missing section: {name}"); bad += 1; continue
     plots = os.listdir(os.path.join(d, name)) if os.path.isdir(os.path.join(d, name)) else []
     svgs = [p for p in plots if p.endswith(".svg")]
-    inline = m.group(1).count("<svg")
-    if "error" not in res and inline < len(svgs):
-        print(f"{name}: {inline} inline plots, {len(svgs)} SVG files"); bad += 1
+    shown = len(re.findall(r'<img src="%s/[^"]+\.svg"' % re.escape(name), m.group(1)))
+    if "error" not in res and shown < len(svgs):
+        print(f"{name}: {shown} plots shown, {len(svgs)} SVG files"); bad += 1
 print(f"checked {len(summary['experiments'])} sections, {bad} problems")
 sys.exit(1 if bad else 0)
 PY

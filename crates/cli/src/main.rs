@@ -5,6 +5,8 @@
 //! (every experiment side by side with the thesis). Logs go to stderr; `--json` prints exactly
 //! one JSON object on stdout.
 
+#[macro_use]
+mod log;
 mod bench_cmd;
 mod model_cmd;
 mod report;
@@ -15,7 +17,7 @@ mod tune_sampled;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 /// heavylift: control architecture, simulator and experiments of a shipboard heavy-lift
 /// precision manipulator (and the AdeptOne lab robot), after the MIT thesis "The Design of
@@ -24,6 +26,12 @@ use clap::{Parser, Subcommand};
 #[derive(Parser, Debug)]
 #[command(name = "heavylift", version, about, long_about = None)]
 struct Cli {
+    /// Print only errors on stderr (no progress, no timings).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Print more detail on stderr.
+    #[arg(short, long, global = true)]
+    verbose: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -58,23 +66,86 @@ enum Command {
     Station(heavylift_station::cli::StationArgs),
     /// Replay a station recording in the browser, with a time slider.
     Replay(heavylift_station::cli::ReplayArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) on stdout.
+    #[command(
+        after_help = "Example:\n  heavylift completions bash > ~/.local/share/bash-completion/completions/heavylift"
+    )]
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff) on stdout.
+    #[command(after_help = "Example:\n  heavylift manpage > heavylift.1 && man ./heavylift.1")]
+    Manpage,
+}
+
+/// The largest robot file `model`/`tune` read (robot files are a few kB).
+const MAX_ROBOT_FILE_BYTES: u64 = 1 << 20;
+
+/// Load a robot by built-in name or path, refusing a path that is not a regular file of at
+/// most 1 MiB (so `heavylift model /dev/zero` is an error, not a read until out of memory),
+/// with "did you mean" for a mistyped built-in name.
+pub fn load_robot(name_or_path: &str) -> Result<heavylift_model::Model, String> {
+    let builtin = heavylift_model::BUILTIN_ROBOTS
+        .iter()
+        .any(|(n, _)| *n == name_or_path);
+    let path = std::path::Path::new(name_or_path);
+    if !builtin {
+        if path.exists() {
+            let meta = std::fs::metadata(path).map_err(|e| format!("{name_or_path}: {e}"))?;
+            if !meta.is_file() {
+                return Err(format!("{name_or_path}: not a regular file"));
+            }
+            if meta.len() > MAX_ROBOT_FILE_BYTES {
+                return Err(format!(
+                    "{name_or_path}: {} bytes is too large for a robot file (at most 1 MiB)",
+                    meta.len()
+                ));
+            }
+        } else {
+            let names = heavylift_model::BUILTIN_ROBOTS.iter().map(|(n, _)| *n);
+            if let Some(s) = heavylift_experiments::registry::did_you_mean(name_or_path, names) {
+                return Err(format!(
+                    "`{name_or_path}` is not a built-in robot nor an existing file; did you mean `{s}`?"
+                ));
+            }
+        }
+    }
+    heavylift_model::load(name_or_path).map_err(|e| e.to_string())
+}
+
+/// Write `text` to stdout. A closed pipe (`heavylift model ... | head`) ends the program
+/// quietly with exit code 0 instead of a panic.
+pub fn print_stdout(text: &str) -> Result<(), String> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        Err(e) => Err(format!("writing to stdout: {e}")),
+    }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    log::set_level(if cli.quiet {
+        0
+    } else if cli.verbose {
+        2
+    } else {
+        1
+    });
     let result = match cli.command {
         Command::Model(args) => model_cmd::run(&args),
         Command::List => {
+            let mut s = String::new();
             for e in heavylift_experiments::registry() {
-                println!("{:<28} {:<8} {}", e.name, e.section, e.title);
+                s.push_str(&format!("{:<28} {:<8} {}\n", e.name, e.section, e.title));
             }
-            Ok(ExitCode::SUCCESS)
+            print_stdout(&s).map(|_| ExitCode::SUCCESS)
         }
         Command::Show { name } => match heavylift_experiments::find(&name) {
-            Ok(e) => {
-                print!("{}", e.toml);
-                Ok(ExitCode::SUCCESS)
-            }
+            Ok(e) => print_stdout(e.toml).map(|_| ExitCode::SUCCESS),
             Err(e) => Err(e.to_string()),
         },
         Command::Run(args) => run_cmd::run(&args),
@@ -84,6 +155,20 @@ fn main() -> ExitCode {
         Command::Station(args) => heavylift_station::cli::run_station(&args),
         Command::Replay(args) => heavylift_station::cli::run_replay(&args),
         Command::Sweep(args) => sweep_cmd::run(&args),
+        Command::Completions { shell } => {
+            let mut cmd = Cli::command();
+            let mut buf = Vec::new();
+            clap_complete::generate(shell, &mut cmd, "heavylift", &mut buf);
+            print_stdout(&String::from_utf8_lossy(&buf)).map(|_| ExitCode::SUCCESS)
+        }
+        Command::Manpage => {
+            let man = clap_mangen::Man::new(Cli::command());
+            let mut out = Vec::new();
+            match man.render(&mut out) {
+                Ok(()) => print_stdout(&String::from_utf8_lossy(&out)).map(|_| ExitCode::SUCCESS),
+                Err(e) => Err(e.to_string()),
+            }
+        }
     };
     match result {
         Ok(code) => code,

@@ -4,18 +4,23 @@ use std::process::ExitCode;
 
 use clap::Args;
 use heavylift_model::{
-    cartesian_inertia, crba, gravity_torques, jacobians, load, rnea, singularity_measure, Data,
-    Model,
+    cartesian_inertia, crba, gravity_torques, jacobians, rnea, singularity_measure, Data, Model,
 };
 use nalgebra::{DMatrix, Vector3};
 use serde_json::{json, Value};
 
 /// Arguments of `heavylift model`.
 #[derive(Args, Debug)]
+#[command(after_help = "Examples:
+  heavylift model heavy-lift-light
+  heavylift model heavy-lift-light --q 0,-1.2,1.1,0.8,0.5,0.3 --json
+  heavylift model adept-one --q 0.3,1.0,0.1,0 --qd 0.1,0,0,0 --qdd 0,0,0,0
+  heavylift model heavy-lift-light --urdf")]
 pub struct ModelArgs {
     /// Robot: a built-in name (heavy-lift-light, heavy-lift-heavy, adept-one) or a path to a TOML file.
     pub robot: String,
-    /// Joint positions, comma separated (rad, or m for prismatic joints). Default: mid-range.
+    /// Joint positions, comma separated (rad, or m for prismatic joints). Default: each joint
+    /// at 40 % of its range (clear of the wrist singularity that mid-range would hit).
     #[arg(long, allow_hyphen_values = true)]
     pub q: Option<String>,
     /// Joint velocities, comma separated (rad/s, m/s). With --qdd, adds `inverse_dynamics`.
@@ -27,7 +32,7 @@ pub struct ModelArgs {
     /// Apparent gravity in the base frame, m/s² (default: the robot file's, 0,0,-9.81).
     #[arg(long, allow_hyphen_values = true)]
     pub gravity: Option<String>,
-    /// Print one JSON object.
+    /// Print one JSON object (otherwise a summary for people).
     #[arg(long, conflicts_with = "urdf")]
     pub json: bool,
     /// Print the URDF of the model (payload as a fixed link) instead.
@@ -122,11 +127,104 @@ pub fn model_json(
     Ok(out)
 }
 
+/// The configuration `model` uses when `--q` is not given: every joint at 40 % of its range
+/// from the lower limit. Not mid-range: a symmetric wrist's mid-range is exactly singular
+/// (heavy-lift q5 = 0; the AdeptOne's q2 = 0 stretches the arm straight), where the Cartesian
+/// inertia does not exist. A test checks it is clear of the singularity threshold for every
+/// built-in robot.
+pub fn default_configuration(model: &Model) -> Vec<f64> {
+    model
+        .joints
+        .iter()
+        .map(|j| j.lower + 0.4 * (j.upper - j.lower))
+        .collect()
+}
+
+fn fmt_row(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{:>10}", heavylift_experiments::display::sig(*x, 4)))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The human-readable form of the `model --json` object.
+fn model_text(out: &Value) -> String {
+    let mut s = String::new();
+    let nums = |v: &Value| -> Vec<f64> {
+        v.as_array()
+            .map(|a| a.iter().filter_map(Value::as_f64).collect())
+            .unwrap_or_default()
+    };
+    let matrix = |s: &mut String, title: &str, v: &Value| {
+        s.push_str(title);
+        s.push('\n');
+        for row in v.as_array().into_iter().flatten() {
+            s.push_str("  ");
+            s.push_str(&fmt_row(&nums(row)));
+            s.push('\n');
+        }
+    };
+    s.push_str(&format!(
+        "robot {} ({} joints)\n",
+        out["robot"].as_str().unwrap_or(""),
+        out["dof"]
+    ));
+    s.push_str(&format!(
+        "q (rad, m)                 {}\n",
+        fmt_row(&nums(&out["q"]))
+    ));
+    let pose = &out["endpoint_pose"];
+    let p: Vec<f64> = (0..3).filter_map(|r| pose[r][3].as_f64()).collect();
+    s.push_str(&format!("endpoint position, base (m) {}\n", fmt_row(&p)));
+    s.push_str(&format!(
+        "gravity torque (N·m, N)    {}\n",
+        fmt_row(&nums(&out["gravity_torque"]))
+    ));
+    s.push_str(&format!(
+        "effective inertia (kg·m², kg) {}\n",
+        fmt_row(&nums(&out["effective_inertia"]))
+    ));
+    if out.get("inverse_dynamics").is_some() {
+        s.push_str(&format!(
+            "inverse dynamics (N·m, N)  {}\n",
+            fmt_row(&nums(&out["inverse_dynamics"]))
+        ));
+    }
+    s.push_str(&format!(
+        "singularity measure        {}{}\n",
+        heavylift_experiments::display::sig(
+            out["singularity_measure"].as_f64().unwrap_or(f64::NAN),
+            4
+        ),
+        if out["near_singularity"] == true {
+            "  (near a singularity)"
+        } else {
+            ""
+        }
+    ));
+    matrix(&mut s, "endpoint pose, base frame (4x4)", pose);
+    matrix(&mut s, "mass matrix (kg·m², kg)", &out["mass_matrix"]);
+    matrix(
+        &mut s,
+        "base Jacobian (rows vx vy vz wx wy wz)",
+        &out["jacobian_base"],
+    );
+    if out.get("cartesian_inertia").is_some() {
+        matrix(
+            &mut s,
+            "Cartesian inertia at the endpoint (kg, kg·m)",
+            &out["cartesian_inertia"],
+        );
+    }
+    s.push_str("(--json for every field, machine-readable)\n");
+    s
+}
+
 /// Run `heavylift model`.
 pub fn run(args: &ModelArgs) -> Result<ExitCode, String> {
-    let model = load(&args.robot).map_err(|e| e.to_string())?;
+    let model = crate::load_robot(&args.robot)?;
     if args.urdf {
-        print!("{}", heavylift_model::urdf::to_urdf(&model));
+        crate::print_stdout(&heavylift_model::urdf::to_urdf(&model))?;
         return Ok(ExitCode::SUCCESS);
     }
     if args.mjcf {
@@ -148,11 +246,17 @@ pub fn run(args: &ModelArgs) -> Result<ExitCode, String> {
     let n = model.dof();
     let q = match &args.q {
         Some(s) => parse_list("q", s, n)?,
-        None => model
-            .joints
-            .iter()
-            .map(|j| 0.5 * (j.lower + j.upper))
-            .collect(),
+        None => {
+            let q = default_configuration(&model);
+            info!(
+                "model: no --q given: using the default configuration (each joint at 40 % of its range): {}",
+                q.iter()
+                    .map(|x| heavylift_experiments::display::sig(*x, 4))
+                    .collect::<Vec<_>>()
+                    .join(",")
+            );
+            q
+        }
     };
     let qd = args
         .qd
@@ -171,17 +275,47 @@ pub fn run(args: &ModelArgs) -> Result<ExitCode, String> {
     if !model.within_limits(&q) {
         eprintln!("warning: q is outside the joint limits of {}", model.name);
     }
-    let out = model_json(&model, &q, qd.as_deref(), qdd.as_deref(), &g)?;
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string(&out).map_err(|e| e.to_string())?
+    let mut out = model_json(&model, &q, qd.as_deref(), qdd.as_deref(), &g)?;
+    if out["near_singularity"] == true {
+        eprintln!(
+            "warning: q is near a singularity of {} (singularity measure {} < threshold {}): the Cartesian inertia is not defined there and is omitted",
+            model.name,
+            heavylift_experiments::display::sig(out["singularity_measure"].as_f64().unwrap_or(f64::NAN), 3),
+            model.singularity_threshold
         );
-    } else {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?
-        );
+        if let Some(o) = out.as_object_mut() {
+            o.remove("cartesian_inertia");
+            o.remove("cartesian_inertia_axes");
+        }
     }
+    let text = if args.json {
+        let mut s = serde_json::to_string(&out).map_err(|e| e.to_string())?;
+        s.push('\n');
+        s
+    } else {
+        model_text(&out)
+    };
+    crate::print_stdout(&text)?;
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_configuration_is_clear_of_singularities_for_every_builtin_robot() {
+        for (name, _) in heavylift_model::BUILTIN_ROBOTS {
+            let model = heavylift_model::builtin(name).unwrap();
+            let q = default_configuration(&model);
+            assert!(model.within_limits(&q), "{name}");
+            let out = model_json(&model, &q, None, None, &model.gravity).unwrap();
+            let m = out["singularity_measure"].as_f64().unwrap();
+            assert!(
+                m > 2.0 * model.singularity_threshold,
+                "{name}: measure {m} at the default configuration"
+            );
+            assert!(out.get("cartesian_inertia").is_some(), "{name}");
+        }
+    }
 }

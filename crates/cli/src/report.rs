@@ -1,11 +1,20 @@
 //! `heavylift report`: every experiment, side by side with the thesis, in one command.
 //!
 //! Runs the experiments in parallel (each deterministic), shows a progress bar per experiment
-//! on a terminal (plain lines otherwise), and writes `DIR/index.html` (one self-contained
-//! page, plots inline), `DIR/summary.json` and `DIR/NAME/` (each experiment's CSV series, SVG
-//! plots, result and configuration). Every file is written to a temporary name and renamed.
-//! Exit code: 0 when every experiment ran and passed its checks, 1 when any check failed,
-//! 2 when any experiment errored.
+//! on a terminal (plain lines otherwise), and writes, as each experiment finishes,
+//! `DIR/NAME/` (its CSV series, SVG plots, `result.json`, `config.toml`) and a fresh
+//! `DIR/index.html` and `DIR/summary.json`. The page opens with the headline table (the
+//! figures each experiment declares in its `[[headline]]` TOML entries, beside the thesis),
+//! then one section per experiment: headline figures, checks, the metrics the thesis states,
+//! notes, the plots (linked SVG files), and, folded, every metric, the per-trial results and
+//! the CSV files. Until the last experiment is done, and when the run is interrupted
+//! (SIGINT/SIGTERM: temporary files are removed), the page says it is incomplete.
+//! `DIR/headline.md` is the headline table as Markdown; `--readme README.md` writes it into
+//! the README's generated block.
+//!
+//! The HTML comes from a minijinja template (`report.html`, auto-escaped); numbers are shown
+//! with [`heavylift_experiments::display`]'s rules. Exit code: 0 when every experiment ran
+//! and passed its checks, 1 when any check failed, 2 when any experiment errored.
 
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
@@ -15,32 +24,51 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use clap::Args;
+use heavylift_experiments::display;
+use heavylift_experiments::headline::{self, Status};
 use heavylift_experiments::output::{write_atomic, write_outcome};
 use heavylift_experiments::thesis::thesis_section;
 use heavylift_experiments::{registry, ExperimentConfig, ExperimentEntry, MetricValue, Outcome};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-use serde_json::json;
+use serde::Serialize;
+use serde_json::{json, Value};
 
 /// Arguments of `heavylift report`.
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Exit code: 0 when every experiment passed its checks, 1 when a check failed, 2 when an
+experiment errored. `heavylift report` runs everything (a minute or two on 2 cores); after it,
+`heavylift report --readme README.md` also rewrites the README's results table.
+
+Examples:
+  heavylift report --only plant-contact-press --out report-press
+  heavylift report --only plant-contact-press,plant-friction-breakaway --jobs 2 --quiet"
+)]
 pub struct ReportArgs {
-    /// Output folder (index.html, summary.json, one folder per experiment).
+    /// Output folder (index.html, summary.json, headline.md, one folder per experiment).
     #[arg(long, default_value = "report")]
     pub out: PathBuf,
-    /// Run only these experiments (comma separated names).
+    /// Run only these experiments (comma separated names; a name given twice runs once).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
-    /// Parallel jobs (default: the number of cores).
-    #[arg(long)]
-    pub jobs: Option<usize>,
+    /// Parallel jobs, 1-256 (default: the number of cores).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=256))]
+    pub jobs: Option<u16>,
+    /// After a complete run, rewrite the headline block of this README (between its
+    /// `<!-- headline:begin` and `<!-- headline:end -->` markers) with the new table.
+    #[arg(long, value_name = "README")]
+    pub readme: Option<PathBuf>,
 }
 
-/// What happened to one experiment.
+/// What happened to one experiment, kept for the page once its files are written (the
+/// series' rows are dropped: they live in the CSV files).
 struct Entry {
     spec: &'static ExperimentEntry,
     config: Option<ExperimentConfig>,
     result: Result<Outcome, String>,
     wall_s: f64,
+    /// (file, rows, columns) of each series.
+    series: Vec<(String, usize, Vec<String>)>,
 }
 
 fn run_one(spec: &'static ExperimentEntry, bar: Option<ProgressBar>) -> Entry {
@@ -53,6 +81,7 @@ fn run_one(spec: &'static ExperimentEntry, bar: Option<ProgressBar>) -> Entry {
                 config: None,
                 result: Err(e.to_string()),
                 wall_s: 0.0,
+                series: Vec::new(),
             }
         }
     };
@@ -65,7 +94,7 @@ fn run_one(spec: &'static ExperimentEntry, bar: Option<ProgressBar>) -> Entry {
                     b.set_position((f * 1000.0) as u64);
                 }
             },
-            || (spec.run)(&cfg),
+            || heavylift_experiments::plot::with_palette(|| (spec.run)(&cfg)),
         )
     });
     let result = match result {
@@ -84,118 +113,230 @@ fn run_one(spec: &'static ExperimentEntry, bar: Option<ProgressBar>) -> Entry {
         config: Some(config),
         result,
         wall_s: start.elapsed().as_secs_f64(),
+        series: Vec::new(),
     }
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+// ------------------------------------------------------------------------- page context
+
+#[derive(Serialize)]
+struct HeadlineCtx {
+    experiment: String,
+    section: String,
+    label: String,
+    value: String,
+    thesis: String,
+    source: String,
+    status: &'static str,
+    class: &'static str,
+    first: bool,
+    span: usize,
 }
 
-fn fmt_metric(v: &MetricValue) -> String {
-    match v {
-        MetricValue::Number(x) if x.is_finite() => {
-            if x.abs() >= 1e4 || (x.abs() < 1e-3 && *x != 0.0) {
-                format!("{x:.4e}")
-            } else {
-                format!("{x:.4}")
-            }
-        }
-        MetricValue::Number(_) => "NaN".into(),
-        MetricValue::Bool(b) => b.to_string(),
+fn status_class(s: Status) -> &'static str {
+    match s {
+        Status::Pass => "pass",
+        Status::Fail => "fail",
+        Status::NotChecked => "muted",
+        Status::Missing => "error",
     }
 }
 
-fn section_html(e: &Entry, html: &mut String) {
-    let spec = e.spec;
-    let (status, class) = match &e.result {
-        Ok(o) if o.pass() => ("passed", "pass"),
-        Ok(_) => ("checks failed", "fail"),
-        Err(_) => ("error", "error"),
+fn headline_rows(e: &Entry) -> Vec<headline::Row> {
+    let Some(config) = &e.config else {
+        return Vec::new();
     };
+    headline::rows(e.spec, config, e.result.as_ref().ok()).unwrap_or_default()
+}
+
+fn headline_ctx(rows: &[headline::Row]) -> Vec<HeadlineCtx> {
+    let mut out: Vec<HeadlineCtx> = Vec::new();
+    for (i, r) in rows.iter().enumerate() {
+        let first = i == 0 || rows[i - 1].experiment != r.experiment;
+        let span = if first {
+            rows[i..]
+                .iter()
+                .take_while(|x| x.experiment == r.experiment)
+                .count()
+        } else {
+            0
+        };
+        out.push(HeadlineCtx {
+            experiment: r.experiment.clone(),
+            section: r.section.clone(),
+            label: r.label.clone(),
+            value: r.value.clone(),
+            thesis: r.thesis.clone(),
+            source: r.source.clone(),
+            status: r.status.word(),
+            class: status_class(r.status),
+            first,
+            span,
+        });
+    }
+    out
+}
+
+/// The unit of the metric a check is about (its first token), for showing the measured value.
+fn check_unit(o: &Outcome, check: &str) -> &'static str {
+    let first = check
+        .trim_start_matches('|')
+        .split(|c: char| c.is_whitespace() || c == '|')
+        .next()
+        .unwrap_or("");
+    o.unit(first).unwrap_or("")
+}
+
+/// `trials.N.field` metrics as a table: the fields (with units) and one row per trial.
+fn trials_table(o: &Outcome) -> Option<(Vec<String>, Vec<Vec<String>>)> {
+    let mut fields: Vec<(String, &'static str)> = Vec::new();
+    let mut by_trial: BTreeMap<u64, BTreeMap<String, String>> = BTreeMap::new();
+    for (k, v) in &o.metrics {
+        let Some(rest) = k.strip_prefix("trials.") else {
+            continue;
+        };
+        let Some((idx, field)) = rest.split_once('.') else {
+            continue;
+        };
+        let Ok(idx) = idx.parse::<u64>() else {
+            continue;
+        };
+        let unit = o.unit(k).unwrap_or("");
+        if !fields.iter().any(|(f, _)| f == field) {
+            fields.push((field.to_string(), unit));
+        }
+        by_trial
+            .entry(idx)
+            .or_default()
+            .insert(field.to_string(), display::value(v, unit));
+    }
+    if by_trial.is_empty() {
+        return None;
+    }
+    let columns = fields
+        .iter()
+        .map(|(f, u)| match *u {
+            "" | "1" | "bool" | "count" | "index" => f.clone(),
+            u => format!("{f} ({u})"),
+        })
+        .collect();
+    let rows = by_trial
+        .into_iter()
+        .map(|(i, vals)| {
+            let mut row = vec![i.to_string()];
+            row.extend(
+                fields
+                    .iter()
+                    .map(|(f, _)| vals.get(f).cloned().unwrap_or_else(|| "—".into())),
+            );
+            row
+        })
+        .collect();
+    Some((columns, rows))
+}
+
+fn is_trial_metric(k: &str) -> bool {
+    k.strip_prefix("trials.")
+        .and_then(|r| r.split_once('.'))
+        .is_some_and(|(i, _)| i.parse::<u64>().is_ok())
+}
+
+fn experiment_ctx(e: &Entry) -> Value {
+    let spec = e.spec;
     let thesis = e
         .config
         .as_ref()
         .and_then(|c| thesis_section(c).ok())
         .unwrap_or_default();
-    html.push_str(&format!(
-        "<section id=\"{n}\" class=\"experiment\"><h2>{n} <span class=\"{class}\">{status}</span></h2>\n<p class=\"meta\">Thesis section {s}{figs} &middot; {t} &middot; {w:.1} s wall</p>\n",
-        n = esc(spec.name),
-        s = esc(spec.section),
-        figs = if thesis.figures.is_empty() { String::new() } else { format!(", {}", esc(&thesis.figures)) },
-        t = esc(spec.title),
-        w = e.wall_s
-    ));
-    match &e.result {
-        Err(msg) => html.push_str(&format!("<pre class=\"error\">{}</pre>\n", esc(msg))),
-        Ok(o) => {
-            html.push_str(
-                "<table><tr><th>metric</th><th>heavylift</th><th>thesis</th><th>source</th></tr>\n",
-            );
-            for (k, v) in &o.metrics {
-                let tv = thesis.values.iter().find(|t| &t.metric == k);
-                let (tval, src) = match tv {
-                    Some(t) => (
-                        t.value
-                            .map(|x| format!("{x} {}", t.unit))
-                            .or_else(|| t.text.clone())
-                            .unwrap_or_default(),
-                        t.source.clone(),
-                    ),
-                    None => (String::new(), String::new()),
-                };
-                let value = match (v, o.unit(k)) {
-                    (MetricValue::Number(_), Some(u)) => format!("{} {u}", fmt_metric(v)),
-                    _ => fmt_metric(v),
-                };
-                html.push_str(&format!(
-                    "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-                    esc(k),
-                    esc(&value),
-                    esc(&tval),
-                    esc(&src)
-                ));
-            }
-            html.push_str("</table>\n<h3>Checks</h3><ul class=\"checks\">\n");
-            for c in &o.checks {
-                html.push_str(&format!(
-                    "<li class=\"{}\">{} &mdash; measured {}</li>\n",
-                    if c.pass { "pass" } else { "fail" },
-                    esc(&c.name),
-                    esc(&fmt_metric(&c.value))
-                ));
-            }
-            html.push_str("</ul>\n");
-            if !o.notes.is_empty() {
-                html.push_str("<h3>Notes</h3><ul>\n");
-                for n in &o.notes {
-                    html.push_str(&format!("<li>{}</li>\n", esc(n)));
-                }
-                html.push_str("</ul>\n");
-            }
-            for p in &o.plots {
-                html.push_str(&format!(
-                    "<figure class=\"plot\" data-file=\"{}\">{}<figcaption>{}</figcaption></figure>\n",
-                    esc(&p.file),
-                    strip_xml_decl(&p.svg),
-                    esc(&p.caption)
-                ));
-            }
+    let (status, class) = match &e.result {
+        Ok(o) if o.pass() => ("passed", "pass"),
+        Ok(_) => ("checks failed", "fail"),
+        Err(_) => ("error", "error"),
+    };
+    let mut ctx = json!({
+        "name": spec.name,
+        "section": spec.section,
+        "title": spec.title,
+        "figures": thesis.figures,
+        "status": status,
+        "class": class,
+        "wall": format!("{:.1}", e.wall_s),
+        "checks_passed": 0,
+        "checks_total": 0,
+    });
+    let o = match &e.result {
+        Err(msg) => {
+            ctx["error"] = json!(msg);
+            return ctx;
         }
+        Ok(o) => o,
+    };
+    ctx["checks_passed"] = json!(o.checks.iter().filter(|c| c.pass).count());
+    ctx["checks_total"] = json!(o.checks.len());
+    ctx["headline"] = json!(headline_ctx(&headline_rows(e)));
+    ctx["checks"] = o
+        .checks
+        .iter()
+        .map(|c| {
+            json!({
+                "name": c.name,
+                "pass": c.pass,
+                "value": display::with_unit(&c.value, check_unit(o, &c.name)),
+            })
+        })
+        .collect();
+    ctx["compared"] = thesis
+        .values
+        .iter()
+        .map(|t| {
+            let value = match (o.metrics.get(&t.metric), o.unit(&t.metric)) {
+                (Some(v), Some(u)) => display::with_unit(v, u),
+                _ => "—".into(),
+            };
+            let tv = match (t.value, &t.text) {
+                (Some(x), _) => display::with_unit(&MetricValue::Number(x), &t.unit),
+                (None, Some(text)) => text.clone(),
+                (None, None) => String::new(),
+            };
+            json!({"metric": t.metric, "value": value, "thesis": tv, "source": t.source})
+        })
+        .collect();
+    ctx["notes"] = json!(o.notes);
+    ctx["plots"] = o
+        .plots
+        .iter()
+        .map(|p| json!({"file": p.file, "caption": p.caption}))
+        .collect();
+    ctx["metrics"] = o
+        .metrics
+        .iter()
+        .filter(|(k, _)| !is_trial_metric(k))
+        .map(|(k, v)| {
+            let unit = o.unit(k).unwrap_or("");
+            json!({"metric": k, "value": display::value(v, unit), "unit": unit})
+        })
+        .collect();
+    if let Some((columns, rows)) = trials_table(o) {
+        ctx["trials"] = json!({"columns": columns, "rows": rows});
     }
-    html.push_str("</section>\n");
+    ctx["series"] = e
+        .series
+        .iter()
+        .map(|(file, rows, cols)| json!({"file": file, "rows": rows, "columns": cols.join(", ")}))
+        .collect();
+    ctx
 }
 
-fn strip_xml_decl(svg: &str) -> &str {
-    match svg.find("<svg") {
-        Some(i) => &svg[i..],
-        None => svg,
-    }
-}
-
-fn write_report(dir: &Path, entries: &[Entry], total_s: f64) -> std::io::Result<()> {
+/// The page for the experiments done so far. `pending` are the selected ones not finished.
+fn render_page(
+    entries: &[&Entry],
+    pending: &[&str],
+    total_s: f64,
+    interrupted: bool,
+) -> Result<String, String> {
+    let mut env = minijinja::Environment::new();
+    env.add_template("report.html", include_str!("report.html"))
+        .map_err(|e| format!("report template: {e}"))?;
     let (mut passed, mut failed, mut errored) = (0, 0, 0);
     for e in entries {
         match &e.result {
@@ -204,88 +345,68 @@ fn write_report(dir: &Path, entries: &[Entry], total_s: f64) -> std::io::Result<
             Err(_) => errored += 1,
         }
     }
-    let mut html = String::new();
-    html.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>heavylift report</title>\n<style>\nbody{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\ntable{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}\n.pass{color:#1a7f37}.fail{color:#b35900}.error{color:#c00}\nh2 span{font-size:0.6em;margin-left:0.5em}.meta{color:#555}\nfigure.plot{margin:1em 0}figure.plot svg{max-width:100%;height:auto;border:1px solid #eee}\nsection.experiment{border-top:2px solid #ddd;margin-top:2em}\n</style></head><body>\n");
-    html.push_str(&format!(
-        "<h1>heavylift report</h1>\n<p>heavylift {} &middot; revision {} &middot; {} experiments in {:.1} s</p>\n",
-        env!("CARGO_PKG_VERSION"),
-        esc(&git_revision().unwrap_or_else(|| "unknown".into())),
-        entries.len(),
-        total_s
-    ));
-    html.push_str(&format!(
-        "<table id=\"summary\"><tr><th>passed</th><th>checks failed</th><th>errors</th></tr><tr><td class=\"pass\">{passed}</td><td class=\"fail\">{failed}</td><td class=\"error\">{errored}</td></tr></table>\n"
-    ));
-    html.push_str("<table><tr><th>experiment</th><th>section</th><th>status</th><th>checks</th><th>wall (s)</th></tr>\n");
-    for e in entries {
-        let (status, checks) = match &e.result {
-            Ok(o) => (
-                if o.pass() {
-                    "<span class=\"pass\">pass</span>"
-                } else {
-                    "<span class=\"fail\">fail</span>"
-                },
-                format!(
-                    "{}/{}",
-                    o.checks.iter().filter(|c| c.pass).count(),
-                    o.checks.len()
-                ),
-            ),
-            Err(_) => ("<span class=\"error\">error</span>", "-".into()),
-        };
-        html.push_str(&format!(
-            "<tr><td><a href=\"#{n}\">{n}</a></td><td>{}</td><td>{status}</td><td>{checks}</td><td>{:.1}</td></tr>\n",
-            esc(e.spec.section),
-            e.wall_s,
-            n = esc(e.spec.name)
-        ));
-    }
-    html.push_str("</table>\n");
-    for e in entries {
-        section_html(e, &mut html);
-    }
-    html.push_str("</body></html>\n");
+    let headline: Vec<headline::Row> = entries.iter().flat_map(|e| headline_rows(e)).collect();
+    let ctx = json!({
+        "report": {
+            "version": env!("CARGO_PKG_VERSION"),
+            "revision": git_revision().unwrap_or_else(|| "unknown".into()),
+            "done": entries.len(),
+            "total": entries.len() + pending.len(),
+            "wall": format!("{total_s:.1}"),
+            "passed": passed, "failed": failed, "errored": errored,
+            "complete": pending.is_empty() && !interrupted,
+            "interrupted": interrupted,
+        },
+        "headline": headline_ctx(&headline),
+        "experiments": entries.iter().map(|e| experiment_ctx(e)).collect::<Vec<_>>(),
+        "pending": pending,
+        "robustness": Vec::<Value>::new(),
+    });
+    env.get_template("report.html")
+        .and_then(|t| t.render(ctx))
+        .map_err(|e| format!("rendering the report: {e}"))
+}
 
+fn summary_json(entries: &[&Entry], pending: &[&str], total_s: f64) -> Value {
     let mut summary = serde_json::Map::new();
+    let (mut passed, mut failed, mut errored) = (0, 0, 0);
     for e in entries {
         let v = match &e.result {
             Ok(o) => {
+                if o.pass() {
+                    passed += 1
+                } else {
+                    failed += 1
+                }
                 let mut j = o.to_json();
                 j["wall_s"] = json!(e.wall_s);
                 j
             }
             Err(msg) => {
+                errored += 1;
                 json!({"experiment": e.spec.name, "error": msg, "pass": false, "wall_s": e.wall_s})
             }
         };
         summary.insert(e.spec.name.to_string(), v);
     }
-    let summary = json!({
+    let headline: Vec<headline::Row> = entries.iter().flat_map(|e| headline_rows(e)).collect();
+    json!({
         "tool": "heavylift",
         "version": env!("CARGO_PKG_VERSION"),
         "git_revision": git_revision(),
         "total_wall_s": total_s,
+        "complete": pending.is_empty(),
+        "pending": pending,
         "passed": passed, "failed": failed, "errors": errored,
+        "headline": headline,
         "experiments": summary,
-    });
-    for e in entries {
-        if let (Ok(o), Some(c)) = (&e.result, &e.config) {
-            write_outcome(&dir.join(e.spec.name), o, c)?;
-        }
-    }
-    write_atomic(
-        &dir.join("summary.json"),
-        serde_json::to_string_pretty(&summary)
-            .unwrap_or_default()
-            .as_bytes(),
-    )?;
-    // index.html last: its presence means the report is complete.
-    write_atomic(&dir.join("index.html"), html.as_bytes())
+    })
 }
 
 fn git_revision() -> Option<String> {
     let out = std::process::Command::new("git")
         .args(["rev-parse", "--short", "HEAD"])
+        .stderr(std::process::Stdio::null())
         .output()
         .ok()?;
     out.status
@@ -293,45 +414,182 @@ fn git_revision() -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
+// ------------------------------------------------------------------------- the run's state
+
+/// Everything the workers and the signal handler share. Every write to the output folder
+/// happens with this lock held, so an interrupt never lands between a temporary file's
+/// creation and its rename.
+struct State {
+    dir: PathBuf,
+    selected: Vec<&'static ExperimentEntry>,
+    done: BTreeMap<usize, Entry>,
+    start: Instant,
+}
+
+impl State {
+    fn pending(&self) -> Vec<&'static str> {
+        self.selected
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !self.done.contains_key(i))
+            .map(|(_, s)| s.name)
+            .collect()
+    }
+
+    /// Rewrite index.html and summary.json for what is done.
+    fn write_page(&self, interrupted: bool) -> Result<(), String> {
+        let entries: Vec<&Entry> = self.done.values().collect();
+        let pending = self.pending();
+        let total = self.start.elapsed().as_secs_f64();
+        let html = render_page(&entries, &pending, total, interrupted)?;
+        let summary = summary_json(&entries, &pending, total);
+        let io = |e: std::io::Error| format!("writing {}: {e}", self.dir.display());
+        write_atomic(
+            &self.dir.join("summary.json"),
+            serde_json::to_string_pretty(&summary)
+                .unwrap_or_default()
+                .as_bytes(),
+        )
+        .map_err(io)?;
+        write_atomic(&self.dir.join("index.html"), html.as_bytes()).map_err(io)
+    }
+
+    /// Write a finished experiment's folder, keep its summary, refresh the page.
+    fn finish(&mut self, i: usize, mut entry: Entry) -> Result<(), String> {
+        let folder = self.dir.join(entry.spec.name);
+        if let (Ok(o), Some(c)) = (&mut entry.result, &entry.config) {
+            // A previous run's files (e.g. a plot since renamed) must not linger.
+            let _ = std::fs::remove_dir_all(&folder);
+            write_outcome(&folder, o, c)
+                .map_err(|e| format!("writing {}: {e}", folder.display()))?;
+            entry.series = o
+                .series
+                .iter()
+                .map(|s| (format!("{}.csv", s.name), s.rows.len(), s.columns.clone()))
+                .collect();
+            for s in &mut o.series {
+                s.rows = Vec::new();
+            }
+        }
+        self.done.insert(i, entry);
+        self.write_page(false)
+    }
+}
+
+/// Remove the temporary files (`.NAME.tmp-PID`) this process left in `dir` and its
+/// experiment folders.
+fn remove_temporaries(dir: &Path) {
+    let tag = format!(".tmp-{}", std::process::id());
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            let p = e.path();
+            let name = e.file_name().to_string_lossy().into_owned();
+            if p.is_dir() && d == dir {
+                stack.push(p);
+            } else if name.starts_with('.') && name.ends_with(&tag) {
+                let _ = std::fs::remove_file(&p);
+            }
+        }
+    }
+}
+
+/// Check `dir` can be written before spending minutes on the run.
+fn prepare_out(dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
+    let probe = dir.join(format!(".heavylift-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| format!("--out {}: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// The experiments `--only` names, each once, in the order given (all when empty).
+fn select(only: &[String]) -> Result<Vec<&'static ExperimentEntry>, String> {
+    if only.is_empty() {
+        return Ok(registry().iter().collect());
+    }
+    let mut v: Vec<&'static ExperimentEntry> = Vec::new();
+    for name in only {
+        let e = heavylift_experiments::find(name.trim()).map_err(|e| e.to_string())?;
+        if !v.iter().any(|x| x.name == e.name) {
+            v.push(e);
+        }
+    }
+    Ok(v)
+}
+
 /// Run `heavylift report`.
 pub fn run(args: &ReportArgs) -> Result<ExitCode, String> {
-    let all = registry();
-    let selected: Vec<&'static ExperimentEntry> = if args.only.is_empty() {
-        all.iter().collect()
-    } else {
-        let mut v = Vec::new();
-        for name in &args.only {
-            v.push(heavylift_experiments::find(name).map_err(|e| e.to_string())?);
-        }
-        v
-    };
+    let selected = select(&args.only)?;
     if selected.is_empty() {
         return Err("no experiments registered".into());
     }
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
+    if let Some(readme) = &args.readme {
+        let text = std::fs::read_to_string(readme)
+            .map_err(|e| format!("--readme {}: {e}", readme.display()))?;
+        headline::block(&text).ok_or_else(|| {
+            format!(
+                "--readme {}: no `{}` ... `{}` block",
+                readme.display(),
+                headline::README_BEGIN,
+                headline::README_END
+            )
+        })?;
+    }
+    prepare_out(&args.out)?;
+    let jobs = args.jobs.map(usize::from).unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let state = Arc::new(Mutex::new(State {
+        dir: args.out.clone(),
+        selected: selected.clone(),
+        done: BTreeMap::new(),
+        start: Instant::now(),
+    }));
+    // The page exists from the start and says it is incomplete until the end.
+    state
+        .lock()
+        .map_err(|_| "internal error: poisoned state")?
+        .write_page(false)?;
+    {
+        let state = Arc::clone(&state);
+        let dir = args.out.clone();
+        ctrlc::set_handler(move || {
+            // Hold the lock to the end: no worker writes after this.
+            let guard = state.lock();
+            remove_temporaries(&dir);
+            if let Ok(s) = &guard {
+                let _ = s.write_page(true);
+                eprintln!(
+                    "report: interrupted; {} of {} experiments written to {} (marked incomplete)",
+                    s.done.len(),
+                    s.selected.len(),
+                    dir.join("index.html").display()
+                );
+            }
+            std::process::exit(130);
         })
-        .clamp(1, 64);
-    let terminal = std::io::stderr().is_terminal();
+        .map_err(|e| format!("installing the interrupt handler: {e}"))?;
+    }
+
+    let terminal = std::io::stderr().is_terminal() && crate::log::info_enabled();
     let multi = MultiProgress::new();
-    let style = ProgressStyle::with_template("{prefix:>28} [{bar:30}] {percent:>3}% {elapsed}")
-        .map_err(|e| e.to_string())?
-        .progress_chars("=> ");
-    let start = Instant::now();
-    let queue: Arc<Mutex<Vec<(usize, &'static ExperimentEntry)>>> = Arc::new(Mutex::new(
-        selected.iter().copied().enumerate().rev().collect(),
-    ));
-    let results: Arc<Mutex<BTreeMap<usize, Entry>>> = Arc::new(Mutex::new(BTreeMap::new()));
+    let style =
+        ProgressStyle::with_template("{prefix:>28} [{bar:30}] {percent:>3}% {elapsed:>4} {msg}")
+            .map_err(|e| e.to_string())?
+            .progress_chars("=> ");
+    let queue: Mutex<Vec<(usize, &'static ExperimentEntry)>> =
+        Mutex::new(selected.iter().copied().enumerate().rev().collect());
+    let write_error: Mutex<Option<String>> = Mutex::new(None);
     std::thread::scope(|s| {
         for _ in 0..jobs.min(selected.len()) {
-            let queue = Arc::clone(&queue);
-            let results = Arc::clone(&results);
-            let multi = &multi;
-            let style = &style;
+            let (queue, state, multi, style, write_error) =
+                (&queue, &state, &multi, &style, &write_error);
             s.spawn(move || loop {
                 let next = queue.lock().ok().and_then(|mut q| q.pop());
                 let Some((i, spec)) = next else { break };
@@ -342,7 +600,7 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, String> {
                     b
                 });
                 if !terminal {
-                    eprintln!("report: running {}", spec.name);
+                    info!("report: running {}", spec.name);
                 }
                 let entry = run_one(spec, bar.clone());
                 let status = match &entry.result {
@@ -350,33 +608,59 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, String> {
                     Ok(_) => "checks failed".to_string(),
                     Err(e) => format!("error: {e}"),
                 };
-                match &bar {
-                    Some(b) => b.finish_with_message(status),
-                    None => eprintln!("report: {} {} ({:.1} s)", spec.name, status, entry.wall_s),
+                let wall = entry.wall_s;
+                if let Ok(o) = &entry.result {
+                    for c in o.checks.iter().filter(|c| !c.pass) {
+                        debug!("report: {}: FAIL {}", spec.name, c.name);
+                    }
                 }
-                if let Ok(mut r) = results.lock() {
-                    r.insert(i, entry);
+                match &bar {
+                    Some(b) => {
+                        b.set_position(1000);
+                        b.finish_with_message(format!("{status} ({wall:.1} s)"));
+                    }
+                    None => info!("report: {} {} ({:.1} s)", spec.name, status, wall),
+                }
+                let written = match state.lock() {
+                    Ok(mut st) => st.finish(i, entry),
+                    Err(_) => Err("internal error: poisoned state".into()),
+                };
+                if let Err(e) = written {
+                    if let Ok(mut w) = write_error.lock() {
+                        w.get_or_insert(e);
+                    }
+                    if let Ok(mut q) = queue.lock() {
+                        q.clear(); // stop: the folder cannot be written
+                    }
                 }
             });
         }
     });
-    let entries: Vec<Entry> = match Arc::try_unwrap(results) {
-        Ok(m) => m
-            .into_inner()
-            .map_err(|_| "internal error: poisoned results".to_string())?
-            .into_values()
-            .collect(),
-        Err(_) => return Err("internal error: results still shared".into()),
-    };
-    let total = start.elapsed().as_secs_f64();
-    write_report(&args.out, &entries, total)
+    if let Some(e) = write_error.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    let st = state.lock().map_err(|_| "internal error: poisoned state")?;
+    let entries: Vec<&Entry> = st.done.values().collect();
+    let rows: Vec<headline::Row> = entries.iter().flat_map(|e| headline_rows(e)).collect();
+    let md = headline::markdown(&rows);
+    write_atomic(&args.out.join("headline.md"), md.as_bytes())
         .map_err(|e| format!("writing {}: {e}", args.out.display()))?;
+    if let Some(readme) = &args.readme {
+        let text = std::fs::read_to_string(readme)
+            .map_err(|e| format!("--readme {}: {e}", readme.display()))?;
+        let new = headline::replace_block(&text, &md)
+            .map_err(|e| format!("--readme {}: {e}", readme.display()))?;
+        write_atomic(readme, new.as_bytes())
+            .map_err(|e| format!("--readme {}: {e}", readme.display()))?;
+        info!("report: wrote the headline table into {}", readme.display());
+    }
+    let total = st.start.elapsed().as_secs_f64();
     let errors = entries.iter().filter(|e| e.result.is_err()).count();
     let failed = entries
         .iter()
         .filter(|e| matches!(&e.result, Ok(o) if !o.pass()))
         .count();
-    eprintln!(
+    info!(
         "report: {} experiments, {} passed, {} failed checks, {} errors, {:.1} s -> {}",
         entries.len(),
         entries.len() - errors - failed,

@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Subcommand, ValueEnum};
-use heavylift_model::{cartesian_inertia, forward_kinematics, load, Data, Inertia, Model};
+use heavylift_model::{cartesian_inertia, forward_kinematics, Data, Inertia, Model};
 use heavylift_tune::admittance::{
     admittance_bode, analyze_admittance, thesis_inner_loop_adept, thesis_inner_loop_full_scale,
     AdmittanceAnalysis, AdmittanceParams, Axis, InnerLoop, MechanicalParams,
@@ -141,7 +141,7 @@ fn gains_json(g: &PidGains) -> Value {
 }
 
 fn run_joints(a: &JointsArgs) -> Result<Value, String> {
-    let model = load(&a.robot).map_err(|e| e.to_string())?;
+    let model = crate::load_robot(&a.robot)?;
     let (res, kd_knd, ki_kd) = joint_defaults(&model.name);
     let tuning = JointTuningParams {
         structural_resonance_hz: a.resonance_hz.unwrap_or(res),
@@ -537,7 +537,7 @@ fn robot_cartesian_inertia(
 }
 
 fn run_admittance(a: &AdmittanceArgs) -> Result<Value, String> {
-    let model = load(&a.robot).map_err(|e| e.to_string())?;
+    let model = crate::load_robot(&a.robot)?;
     let (q, q_source) = match &a.q {
         Some(s) => (parse_q(s, model.dof())?, "--q".to_string()),
         None => default_configuration(&model),

@@ -1,4 +1,4 @@
-//! The command-line conventions of ARCHITECTURE.md section 2, end to end through the binary:
+//! The command-line conventions of docs/conventions.md section 1, end to end through the binary:
 //! `list`, `show`, `run --json` (one object, the stable keys), `--set` errors that name the
 //! key, unknown names, `--out` determinism (two runs give identical CSV bytes), `model`
 //! input checks, and complete `--help` for every subcommand.

@@ -91,12 +91,38 @@ fn report_writes_page_summary_and_folders() {
             .next()
             .unwrap();
         assert_eq!(
-            section.matches("<svg").count(),
+            section.matches(".svg\" alt=").count(),
             svgs,
-            "{name}: every plot is inline"
+            "{name}: every plot is shown (linked SVG)"
         );
+        assert!(
+            !section.contains("<svg"),
+            "{name}: plots are linked, not inlined"
+        );
+        // Headline figures, folded metric table, linked CSVs.
+        assert!(
+            section.contains("class=\"headline\""),
+            "{name}: headline table"
+        );
+        assert!(
+            section.contains("<details class=\"all-metrics\">"),
+            "{name}"
+        );
+        assert!(section.contains(".csv\">"), "{name}: CSV links");
     }
     assert!(summary["git_revision"].is_string() || summary["git_revision"].is_null());
+    assert_eq!(summary["complete"], true);
+    assert!(
+        !html.contains("id=\"incomplete\""),
+        "a complete report says it is incomplete"
+    );
+    assert!(html.contains("id=\"headline-table\""));
+    let md = std::fs::read_to_string(dir.join("headline.md")).unwrap();
+    assert!(
+        md.contains("| plant-contact-press (") && md.contains("normal force error"),
+        "{md}"
+    );
+    assert!(html.len() < 3_000_000, "index.html is {} bytes", html.len());
     // A second run replaces the first.
     let status = Command::new(bin())
         .args(["report", "--only", &only[0], "--out"])

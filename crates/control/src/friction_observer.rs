@@ -196,7 +196,7 @@ impl FrictionObserverParams {
         check_pos("velocity_floor_rad_s", self.velocity_floor_rad_s)?;
         check_opt_pos("estimate_limit_nm", self.estimate_limit_nm)?;
         for (i, a) in self.initial_estimate_nm.iter().enumerate() {
-            let within = self.estimate_limit_nm.map_or(true, |l| *a <= l);
+            let within = self.estimate_limit_nm.is_none_or(|l| *a <= l);
             if !(a.is_finite() && *a >= 0.0 && within) {
                 return Err(ParamError::new(
                     format!("initial_estimate_nm[{i}]"),

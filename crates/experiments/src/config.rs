@@ -8,10 +8,14 @@ use toml::{Table, Value};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
     /// `--set` named a key the experiment does not have.
-    #[error("unknown parameter `{key}` (see `heavylift show {experiment}` for the parameters)")]
+    #[error(
+        "unknown parameter `{key}`{hint} (see `heavylift show {experiment}` for the parameters)"
+    )]
     UnknownKey {
         /// The dotted key.
         key: String,
+        /// `; did you mean `x`?` when a parameter's path is close, else empty.
+        hint: String,
         /// The experiment.
         experiment: String,
     },
@@ -76,8 +80,8 @@ impl ExperimentConfig {
         toml::to_string_pretty(&self.table).unwrap_or_default()
     }
 
-    /// Deserialise the table (without the `thesis` section and the descriptive keys) into the
-    /// experiment's parameter type.
+    /// Deserialise the table (without the `thesis` and `headline` sections and the
+    /// descriptive keys) into the experiment's parameter type.
     pub fn typed<P: DeserializeOwned>(&self) -> Result<P, ConfigError> {
         let mut t = self.table.clone();
         for k in [
@@ -86,6 +90,7 @@ impl ExperimentConfig {
             "title",
             "description",
             "thesis",
+            "headline",
             "figures",
         ] {
             t.remove(k);
@@ -130,6 +135,79 @@ impl ExperimentConfig {
     }
 }
 
+/// The most simulation steps a run may take (see [`ExperimentConfig::check_step_budget`]):
+/// about 100 times the longest default run, hours of wall time.
+pub const MAX_STEPS: f64 = 5e7;
+
+/// The largest magnitude a numeric override may have. No parameter of these experiments is
+/// near it in SI units (stiffnesses are 1e4-1e9 N/m); larger values only overflow the
+/// arithmetic into infinities, so they are refused with a message instead.
+pub const MAX_OVERRIDE_MAGNITUDE: f64 = 1e15;
+
+impl ExperimentConfig {
+    /// Refuse a configuration whose smallest time step (`*dt_s`, `*period_s`) divides the
+    /// simulated time into more than [`MAX_STEPS`] steps, so `--set timing.physics_dt_s=1e-9`
+    /// is an error that names the key rather than a run that never ends. The simulated time
+    /// is bounded above by the sum of every other time parameter (`*_s`) of the experiment.
+    pub fn check_step_budget(&self) -> Result<(), ConfigError> {
+        fn walk(v: &Value, path: &str, steps: &mut Vec<(String, f64)>, total: &mut f64) {
+            match v {
+                Value::Table(t) => {
+                    for (k, x) in t {
+                        if path.is_empty() && k == "thesis" {
+                            continue;
+                        }
+                        let p = if path.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{path}.{k}")
+                        };
+                        walk(x, &p, steps, total);
+                    }
+                }
+                Value::Array(a) => {
+                    for (i, x) in a.iter().enumerate() {
+                        walk(x, &format!("{path}.{i}"), steps, total);
+                    }
+                }
+                Value::Float(_) | Value::Integer(_) => {
+                    let x = v
+                        .as_float()
+                        .or(v.as_integer().map(|i| i as f64))
+                        .unwrap_or(0.0);
+                    let leaf = path.rsplit('.').next().unwrap_or("");
+                    if leaf.ends_with("dt_s") || leaf.ends_with("period_s") {
+                        steps.push((path.to_string(), x));
+                    } else if leaf.ends_with("_s") && x.is_finite() && x > 0.0 {
+                        *total += x;
+                    }
+                }
+                _ => {}
+            }
+        }
+        let (mut steps, mut total) = (Vec::new(), 0.0);
+        walk(
+            &Value::Table(self.table.clone()),
+            "",
+            &mut steps,
+            &mut total,
+        );
+        for (key, dt) in steps {
+            if dt > 0.0 && total / dt > MAX_STEPS {
+                return Err(ConfigError::Invalid {
+                    key,
+                    problem: format!(
+                        "{dt:e} s would divide up to {total:.0} s of simulated time into {:.1e} steps \
+                         (more than {MAX_STEPS:e}: the run would not finish); use a larger step",
+                        total / dt
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Set `key` (dotted path) in `table` to `raw`, parsed as the type of the existing value.
 pub fn apply_override(
     table: &mut Table,
@@ -137,11 +215,20 @@ pub fn apply_override(
     raw: &str,
     experiment: &str,
 ) -> Result<(), ConfigError> {
+    let paths = leaf_paths(table);
     let unknown = || ConfigError::UnknownKey {
         key: key.to_string(),
+        hint: crate::registry::did_you_mean(key, paths.iter().map(String::as_str))
+            .map(|s| format!("; did you mean `{s}`?"))
+            .unwrap_or_default(),
         experiment: experiment.to_string(),
     };
-    if key.is_empty() || key.starts_with("thesis.") || key == "thesis" {
+    if key.is_empty()
+        || key == "thesis"
+        || key.starts_with("thesis.")
+        || key == "headline"
+        || key.starts_with("headline.")
+    {
         return Err(unknown());
     }
     // Walk the dotted path: a name selects a table field, a number an array element
@@ -168,10 +255,14 @@ pub fn apply_override(
             if !v.is_finite() {
                 return Err(bad("finite number"));
             }
+            if v.abs() > MAX_OVERRIDE_MAGNITUDE {
+                return Err(bad("number of magnitude at most 1e15"));
+            }
             Value::Float(v)
         }
         Value::Integer(_) => match raw.parse::<i64>() {
-            Ok(v) => Value::Integer(v),
+            Ok(v) if (v as f64).abs() <= MAX_OVERRIDE_MAGNITUDE => Value::Integer(v),
+            Ok(_) => return Err(bad("integer of magnitude at most 1e15")),
             Err(_) => return Err(bad("integer")),
         },
         Value::Boolean(_) => Value::Boolean(raw.parse().map_err(|_| bad("boolean (true/false)"))?),
@@ -193,6 +284,38 @@ pub fn apply_override(
     };
     *slot = new;
     Ok(())
+}
+
+/// Every overridable dotted path of `table` (leaves, array elements by index), for "did you
+/// mean".
+fn leaf_paths(table: &Table) -> Vec<String> {
+    fn walk(v: &Value, path: String, out: &mut Vec<String>) {
+        match v {
+            Value::Table(t) => {
+                for (k, x) in t {
+                    let p = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    walk(x, p, out);
+                }
+            }
+            Value::Array(a) if a.iter().any(|x| x.is_table()) => {
+                for (i, x) in a.iter().enumerate() {
+                    walk(x, format!("{path}.{i}"), out);
+                }
+            }
+            _ => out.push(path),
+        }
+    }
+    let mut out = Vec::new();
+    for (k, v) in table {
+        if k != "thesis" && k != "headline" {
+            walk(v, k.clone(), &mut out);
+        }
+    }
+    out
 }
 
 fn same_kind(a: &Value, b: &Value) -> bool {

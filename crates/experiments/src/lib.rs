@@ -13,10 +13,12 @@
 //! comes from the `seed` parameter, so the same inputs give the same output bit for bit.
 //!
 //! The JSON form of an outcome ([`Outcome::to_json`]) is the convention of
-//! `shared/ARCHITECTURE.md` section 2.
+//! `docs/conventions.md` section 1.
 
 pub mod config;
+pub mod display;
 pub mod experiments;
+pub mod headline;
 pub mod metrics;
 pub mod operator;
 pub mod outcome;

@@ -349,7 +349,7 @@ impl Outcome {
         self.checks.iter().all(|c| c.pass)
     }
 
-    /// The JSON object of ARCHITECTURE.md section 2.
+    /// The JSON object of docs/conventions.md section 1.
     pub fn to_json(&self) -> Value {
         let metrics: serde_json::Map<String, Value> = self
             .metrics

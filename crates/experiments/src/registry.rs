@@ -6,10 +6,12 @@ use crate::{ConfigError, ExperimentConfig, Outcome};
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// No experiment of that name.
-    #[error("unknown experiment `{name}`; known: {known}")]
+    #[error("unknown experiment `{name}`{hint}; known: {known}")]
     Unknown {
         /// The name asked for.
         name: String,
+        /// `; did you mean `x`?` when a known name is close, else empty.
+        hint: String,
         /// The names available.
         known: String,
     },
@@ -60,6 +62,9 @@ pub fn find(name: &str) -> Result<&'static ExperimentEntry, RunError> {
         .find(|e| e.name == name)
         .ok_or_else(|| RunError::Unknown {
             name: name.to_string(),
+            hint: did_you_mean(name, registry().iter().map(|e| e.name))
+                .map(|s| format!("; did you mean `{s}`?"))
+                .unwrap_or_default(),
             known: registry()
                 .iter()
                 .map(|e| e.name)
@@ -78,6 +83,53 @@ pub fn run_experiment(
     for o in overrides {
         config.set(o)?;
     }
-    let outcome = (entry.run)(&config)?;
+    config.check_step_budget()?;
+    let outcome = crate::plot::with_palette(|| (entry.run)(&config))?;
     Ok((config, outcome))
+}
+
+/// The candidate closest to `given` when it is close enough to be a likely typo
+/// (normalised Damerau-Levenshtein similarity ≥ 0.7, or `given` a prefix or part of one
+/// candidate only).
+pub fn did_you_mean<'a>(
+    given: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
+    let given_l = given.to_ascii_lowercase();
+    let cands: Vec<&'a str> = candidates.into_iter().collect();
+    let containing: Vec<&'a str> = cands
+        .iter()
+        .copied()
+        .filter(|c| given_l.len() >= 3 && c.to_ascii_lowercase().contains(&given_l))
+        .collect();
+    if containing.len() == 1 {
+        return Some(containing[0]);
+    }
+    cands
+        .into_iter()
+        .map(|c| {
+            (
+                strsim::normalized_damerau_levenshtein(&given_l, &c.to_ascii_lowercase()),
+                c,
+            )
+        })
+        .filter(|(s, _)| *s >= 0.7)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, c)| c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_typo_gets_the_close_name_and_nonsense_gets_none() {
+        let names = ["force-impact", "endpoint-spiral", "ship-motion"];
+        assert_eq!(did_you_mean("force-imapct", names), Some("force-impact"));
+        assert_eq!(did_you_mean("spiral", names), Some("endpoint-spiral"));
+        assert_eq!(did_you_mean("Ship-Motion", names), Some("ship-motion"));
+        assert_eq!(did_you_mean("zzzz", names), None);
+        let e = find("force-imapct").unwrap_err().to_string();
+        assert!(e.contains("did you mean `force-impact`"), "{e}");
+    }
 }

@@ -119,7 +119,7 @@ fn check_positive(name: &'static str, value: f64) -> Result<(), FrictionParamErr
 // ---------------------------------------------------------------------------------------------
 
 /// Static-load-dependent friction of the heavy-lift roller-screw actuators (joints 1-3),
-/// eq. (2.1)/(E.1), read (OCR lost the β subscripts; see ARCHITECTURE.md §3) as
+/// eq. (2.1)/(E.1), read (OCR lost the β subscripts; see docs/conventions.md §2) as
 ///
 /// `τ = −[(α2 + α1·|F_load|)·(β1 + β2·(1 − e^(−β3·|ω|))) + α3·|ω|]·sgn(ω)`.
 ///

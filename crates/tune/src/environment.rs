@@ -25,9 +25,10 @@
 //! 4. **Mass** (B.1): `ω_n = √(k/(M_R + M_S + M_P))`, so `M_R = k/ω_n² − M_S − M_P`; the
 //!    environment damping is `B_P/E = 2 σ (M_R + M_S + M_P)`.
 //!
-//! The CSV reader is hand-written on `std` (comma-separated, one header line naming the
-//! columns, `#` comment lines and blank lines skipped): the format is fixed by
-//! `heavylift run --out` and a CSV crate would add a dependency for 60 lines.
+//! The CSV reader uses the `csv` crate, as real robot logs need: a UTF-8 byte-order mark is
+//! skipped, the delimiter is `,`, `;` or a tab (the one the header line uses), fields may be
+//! quoted, `#` comment lines and blank lines are skipped, one header line names the columns;
+//! with `;` a decimal comma (`0,25`) is read as a decimal point.
 
 use std::path::Path;
 
@@ -109,18 +110,27 @@ impl CsvColumns {
 /// Parses a CSV log (see the module doc for the format).
 pub fn parse_step_log_csv(text: &str, columns: &CsvColumns) -> Result<OwnedStepLog, TuneError> {
     columns.validate()?;
-    let mut lines = text
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    // The delimiter is the one the header line (the first non-comment line) uses most.
+    let header_line = text
         .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let Some((_, header)) = lines.next() else {
-        return Err(TuneError::BadLog(
-            "empty CSV: no header line naming the columns".into(),
-        ));
-    };
-    let names: Vec<String> = header
-        .split(',')
-        .map(|h| h.trim().trim_matches('"').to_string())
+        .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .ok_or_else(|| TuneError::BadLog("empty CSV: no header line naming the columns".into()))?;
+    let delimiter = [b',', b';', b'\t']
+        .into_iter()
+        .max_by_key(|d| header_line.bytes().filter(|b| b == d).count())
+        .unwrap_or(b',');
+    let mut reader = csv::ReaderBuilder::new()
+        .delimiter(delimiter)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .has_headers(true)
+        .from_reader(text.as_bytes());
+    let names: Vec<String> = reader
+        .headers()
+        .map_err(|e| TuneError::BadLog(format!("header: {e}")))?
+        .iter()
+        .map(str::to_string)
         .collect();
     let find = |want: &str| -> Result<usize, TuneError> {
         names.iter().position(|n| n == want).ok_or_else(|| {
@@ -136,22 +146,31 @@ pub fn parse_step_log_csv(text: &str, columns: &CsvColumns) -> Result<OwnedStepL
         find(&columns.position)?,
     );
     let mut log = OwnedStepLog::default();
-    for (lineno, line) in lines {
-        let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() != names.len() {
-            return Err(TuneError::BadLog(format!(
-                "line {}: {} fields, the header has {}",
-                lineno + 1,
-                fields.len(),
-                names.len()
-            )));
-        }
+    for record in reader.records() {
+        let record = record.map_err(|e| match e.kind() {
+            csv::ErrorKind::UnequalLengths {
+                pos,
+                expected_len,
+                len,
+            } => TuneError::BadLog(format!(
+                "line {}: {len} fields, the header has {expected_len}",
+                pos.as_ref().map_or(0, |p| p.line())
+            )),
+            _ => TuneError::BadLog(e.to_string()),
+        })?;
+        let line = record.position().map_or(0, |p| p.line());
         let get = |i: usize| -> Result<f64, TuneError> {
-            let raw = fields[i].trim().trim_matches('"');
-            raw.parse::<f64>().map_err(|_| {
+            let raw = record.get(i).unwrap_or("");
+            let parsed = raw.parse::<f64>().or_else(|e| {
+                if delimiter == b';' {
+                    raw.replace(',', ".").parse::<f64>()
+                } else {
+                    Err(e)
+                }
+            });
+            parsed.map_err(|_| {
                 TuneError::BadLog(format!(
-                    "line {}: column `{}` is not a number: `{raw}`",
-                    lineno + 1,
+                    "line {line}: column `{}` is not a number: `{raw}`",
                     names[i]
                 ))
             })
@@ -872,6 +891,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("column `x`") && e.contains("abc"), "{e}");
+        // Real robot logs: a byte-order mark, `;` with decimal commas, quoted fields, CRLF.
+        let bom = parse_step_log_csv("\u{feff}t;x;f\r\n0;1,5;2\r\n1;2,25;3\r\n", &cols).unwrap();
+        assert_eq!(bom.position, vec![1.5, 2.25]);
+        let quoted = parse_step_log_csv("\"t\",\"x\",\"f\"\n\"0\",\"1\",\" 2\"\n", &cols).unwrap();
+        assert_eq!(quoted.force, vec![2.0]);
+        let tabs = parse_step_log_csv("# log\nt\tx\tf\n\n0\t1\t2\n", &cols).unwrap();
+        assert_eq!(tabs.time, vec![0.0]);
         let e = read_step_log_csv(Path::new("/nonexistent/log.csv"), &cols)
             .unwrap_err()
             .to_string();

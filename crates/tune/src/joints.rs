@@ -338,7 +338,7 @@ fn log_solve(
     let mut best: Option<(f64, f64)> = None;
     let mut eval = |l: f64, best: &mut Option<(f64, f64)>| -> Option<f64> {
         let v = g(l.exp())?;
-        if best.map_or(true, |b| (v - target).abs() < (b.1 - target).abs()) {
+        if best.is_none_or(|b| (v - target).abs() < (b.1 - target).abs()) {
             *best = Some((l.exp(), v));
         }
         Some(v)

@@ -230,7 +230,7 @@ pub(crate) fn best_start<M: ParamModel>(
             continue;
         }
         let f = cost(model, samples, weights, &p);
-        if f.is_finite() && best.as_ref().map_or(true, |(bf, _)| f < *bf) {
+        if f.is_finite() && best.as_ref().is_none_or(|(bf, _)| f < *bf) {
             best = Some((f, p));
         }
     }
