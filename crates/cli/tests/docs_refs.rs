@@ -40,9 +40,19 @@ fn docs_name_only_files_in_the_repository() {
         if rel == "crates/cli/tests/docs_refs.rs" {
             continue;
         }
-        for bad in ["ARCHITECTURE.md", "shared/"] {
+        for bad in ["ARCHITECTURE.md", "/work/shared", "../shared/"] {
             if text.contains(bad) {
                 problems.push(format!("{rel}: refers to `{bad}` (outside the repository)"));
+            }
+        }
+        // `shared/...` as a relative path (the workplace's folder beside the repository); an
+        // absolute path such as a cluster volume's `/shared/out` is an example, not a file.
+        for (i, _) in text.match_indices("shared/") {
+            let before = text[..i].chars().last();
+            if !before.is_some_and(|c| c.is_alphanumeric() || "/._-".contains(c)) {
+                problems.push(format!(
+                    "{rel}: refers to `shared/` (outside the repository)"
+                ));
             }
         }
         for prefix in ["crates/", "docs/", "tools/", "robots/"] {

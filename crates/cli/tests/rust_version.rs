@@ -1,7 +1,8 @@
 //! The workspace's `rust-version` is true: no package in the lock file (the dependencies
 //! `cargo build` compiles) declares a newer `rust_version` than the workspace does, and the
 //! README states the same version. `cargo metadata` reads the lock file and each package's
-//! manifest from the local registry cache (`--offline`: the build already fetched them).
+//! manifest from the local registry cache (`--offline`: the build already fetched them), for
+//! this machine's target.
 
 use std::path::Path;
 use std::process::Command;
@@ -20,8 +21,21 @@ fn version(s: &str) -> Vec<u64> {
 fn no_dependency_needs_a_newer_rust_than_the_workspace_declares() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    // This machine's target only: the lock file also lists other platforms' crates (r-efi
+    // for UEFI, ...) that a build here never downloads, so `--offline` could not read them.
+    let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());
+    let vv = Command::new(rustc)
+        .arg("-vV")
+        .output()
+        .expect("rustc -vV runs");
+    let vv = String::from_utf8_lossy(&vv.stdout).into_owned();
+    let host = vv
+        .lines()
+        .find_map(|l| l.strip_prefix("host: "))
+        .expect("rustc -vV names the host");
     let out = Command::new(cargo)
         .args(["metadata", "--format-version", "1", "--offline", "--locked"])
+        .args(["--filter-platform", host])
         .current_dir(&root)
         .output()
         .expect("cargo metadata runs");

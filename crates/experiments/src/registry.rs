@@ -118,6 +118,41 @@ pub fn did_you_mean<'a>(
         .map(|(_, c)| c)
 }
 
+/// The largest robot file [`load_robot`] reads (robot files are a few kB).
+const MAX_ROBOT_FILE_BYTES: u64 = 1 << 20;
+
+/// Load a robot by built-in name or path, refusing a path that is not a regular file of at
+/// most 1 MiB (so `heavylift model /dev/zero` is an error, not a read until out of memory),
+/// with "did you mean" for a mistyped built-in name.
+pub fn load_robot(name_or_path: &str) -> Result<heavylift_model::Model, String> {
+    let builtin = heavylift_model::BUILTIN_ROBOTS
+        .iter()
+        .any(|(n, _)| *n == name_or_path);
+    let path = std::path::Path::new(name_or_path);
+    if !builtin {
+        if path.exists() {
+            let meta = std::fs::metadata(path).map_err(|e| format!("{name_or_path}: {e}"))?;
+            if !meta.is_file() {
+                return Err(format!("{name_or_path}: not a regular file"));
+            }
+            if meta.len() > MAX_ROBOT_FILE_BYTES {
+                return Err(format!(
+                    "{name_or_path}: {} bytes is too large for a robot file (at most 1 MiB)",
+                    meta.len()
+                ));
+            }
+        } else {
+            let names = heavylift_model::BUILTIN_ROBOTS.iter().map(|(n, _)| *n);
+            if let Some(s) = did_you_mean(name_or_path, names) {
+                return Err(format!(
+                    "`{name_or_path}` is not a built-in robot nor an existing file; did you mean `{s}`?"
+                ));
+            }
+        }
+    }
+    heavylift_model::load(name_or_path).map_err(|e| e.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -294,6 +294,12 @@ impl Live {
                 if !comp.contains_key(k) {
                     return Err(ConfigError::UnknownKey {
                         key: key.clone(),
+                        hint: heavylift_experiments::registry::did_you_mean(
+                            k,
+                            comp.keys().map(String::as_str),
+                        )
+                        .map(|s| format!("; did you mean `compensation.{s}`?"))
+                        .unwrap_or_default(),
                         experiment: config.name.clone(),
                     }
                     .into());
