@@ -22,14 +22,25 @@
 //! controller's configured limit (`watchdog.max_force_n`).
 //!
 //! # Status (measured, not yet the figure)
-//! `heavylift sweep adept-two-lug-insertion --trials 10 --seed 11`: 0 of 10 inserted. The
-//! rear (longer) lug drops into its pocket in most trials; what fails is the rest: the
-//! sideways push at the handle turns the payload about the rear lug held by the rail's
-//! friction (joint 4 holds its set point with only 5 N·m/rad, so the push's moment about the
-//! lug yaws the payload by degrees, where both lugs in need 0.1°), and the seen depth of a
-//! lug 0.34 m from the middle carries the 0.5° rotation noise as ±3 mm. What the operator
-//! already does for the Adept: it twists by integrating its torque on the compliant wrist
-//! ([`Feel::rotational_compliance_rad_per_nm`]), steers the leading lug rather than the
+//! `heavylift sweep adept-two-lug-insertion --trials 20 --seed 11`: 2 of 20 inserted (p50
+//! 12.3 s); failures 17 `no_lug_entered`, 1 `rear_lug_only`. What stops it, from the trials'
+//! series (`--trial K --out DIR`):
+//! - the law makes the contact `1/contact_gain` = 5 times the push, so a 3 N press puts 15 N
+//!   on the rear lug, whose friction 0.34 m from the wrist turns the payload against joint
+//!   4's 5 N·m/rad by degrees (both lugs in need 0.1°); hence the 1 N slide press and the
+//!   0.6 N lean of the defaults (3 N and 1.5 N, the script's: 0 of 10);
+//! - joint 3 (the quill) sticks: its feed-forward is off at rest (the velocity dead band),
+//!   so the PD must build ~9 cm of error (Table 9's 14.6 N at 160 N/m) to break away, and
+//!   the admittance reference, wound up away from the stuck joint during contact, takes
+//!   seconds to come back: the lug hovers 0.3 mm over its pocket for the rest of the trial.
+//!   A controller-side fix (a leash on the insertion reference's lead over the measured
+//!   joint, or the feed-forward from the desired velocity in insertion mode) is the next
+//!   step; not measured yet;
+//! - the seen depth of a lug 0.34 m from the middle carries the 0.5° rotation noise as ±3 mm.
+//!
+//! What the operator already does for the Adept: it twists by integrating its torque on the
+//! compliant wrist ([`Feel::rotational_compliance_rad_per_nm`]; proportional twisting at
+//! the law's gain swings the payload ±25°), steers the leading (longer) lug rather than the
 //! lugs' middle, leans into the slide (`operator.slide_push_n`), and counts a lug in only
 //! within the pocket's width. The scripted replication (Figure 71) is unchanged.
 
