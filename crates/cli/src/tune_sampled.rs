@@ -197,6 +197,7 @@ impl SampledSetup {
                 "phase_margin_deg": s.margins.phase_margin_deg,
                 "gain_crossover_hz": s.margins.gain_crossover_hz,
                 "critical_admittance": s.critical_admittance,
+                "unstable_mode_hz": s.unstable_mode_hz,
                 "order": s.order,
             }),
             Err(e) => json!({"error": e.to_string()}),
@@ -243,10 +244,13 @@ pub fn line(s: &Value, critical_key: &str, label: &str) -> String {
                 .unwrap_or_else(|| "?".into())
         );
     }
-    let crit = s[critical_key]
+    let mut crit = s[critical_key]
         .as_f64()
         .map(|v| format!("{v:.3e}"))
         .unwrap_or_else(|| "none found".into());
+    if let Some(hz) = s["unstable_mode_hz"].as_f64() {
+        crit.push_str(&format!(" (oscillating at {hz:.1} Hz)"));
+    }
     format!(
         "sampled: stable {}, gain margin {} ({} dB), phase margin {}° at {} Hz, unstable at {label} {crit}",
         s["stable"],

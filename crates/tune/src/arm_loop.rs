@@ -511,9 +511,14 @@ pub fn analyze_arm_admittance(
     let order = l.order();
     l.b *= admittance_gain;
     let m = margins(&l, &p.sampled.margins)?;
+    let unstable_mode_hz = match m.critical_gain {
+        Some(k) => crate::lti::dominant_mode_hz(&l, k)?,
+        None => None,
+    };
     Ok(SampledAdmittance {
         admittance_gain,
         critical_admittance: m.critical_gain.map(|k| k * admittance_gain),
+        unstable_mode_hz,
         margins: m,
         order,
     })

@@ -541,6 +541,10 @@ pub struct SampledAdmittance {
     /// The admittance at which the sampled loop goes unstable, `K_A × critical gain` (None:
     /// stable up to the search's `gain_max`).
     pub critical_admittance: Option<f64>,
+    /// Frequency of the mode that goes unstable at the critical admittance, Hz (the angle
+    /// of the closed loop's largest pole there, [`crate::lti::dominant_mode_hz`]; None when
+    /// stable up to the search's `gain_max`): where the loop will oscillate.
+    pub unstable_mode_hz: Option<f64>,
     /// Discrete states of the loop.
     pub order: usize,
 }
@@ -557,9 +561,14 @@ pub fn analyze_sampled_admittance(
     let order = l.order();
     l.b *= admittance_gain;
     let m = margins(&l, &p.margins)?;
+    let unstable_mode_hz = match m.critical_gain {
+        Some(k) => crate::lti::dominant_mode_hz(&l, k)?,
+        None => None,
+    };
     Ok(SampledAdmittance {
         admittance_gain,
         critical_admittance: m.critical_gain.map(|k| k * admittance_gain),
+        unstable_mode_hz,
         margins: m,
         order,
     })

@@ -166,6 +166,27 @@ impl DiscreteSystem {
     }
 }
 
+/// Frequency of the least stable closed-loop mode of `l` closed with gain `k`, Hz: the
+/// angle of the largest-modulus eigenvalue of the closed-loop state matrix over `2π·T`
+/// (0 for a real positive pole, the Nyquist frequency `1/(2T)` for a real negative one).
+/// At (or just above) the critical gain this is the frequency at which the loop starts to
+/// oscillate, to set beside the oscillation a simulation shows. None for a loop with no
+/// states.
+pub fn dominant_mode_hz(l: &DiscreteSystem, k: f64) -> Result<Option<f64>, TuneError> {
+    if l.order() == 0 {
+        return Ok(None);
+    }
+    let ev = eigenvalues(&l.closed_loop_matrix(k))?;
+    let p = ev
+        .iter()
+        .copied()
+        .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+        .ok_or_else(|| TuneError::InvalidSystem("no closed-loop poles".into()))?;
+    Ok(Some(
+        p.im.atan2(p.re).abs() / (2.0 * std::f64::consts::PI * l.period_s),
+    ))
+}
+
 /// An open loop whose margins can be computed: its frequency response and the stability of
 /// the loop closed with gain `k`.
 pub trait OpenLoop {
@@ -480,6 +501,10 @@ mod tests {
             let gm = m.gain_margin.unwrap();
             assert!((gm / want - 1.0).abs() < 1e-8, "{gm} vs {want}");
             assert!((m.phase_crossover_hz.unwrap() - 0.5 / t).abs() < 1e-6 / t);
+            // the pole that leaves the circle is real negative: it oscillates at Nyquist
+            let f = dominant_mode_hz(&d, k).unwrap().unwrap();
+            assert!((f - 0.5 / t).abs() < 1e-9 / t, "{f}");
+            assert!(dominant_mode_hz(&d, 0.1).unwrap().unwrap() < 1e-12);
             // the continuous loop never goes unstable
             let c = margins(&first_order(tau), &MarginOptions::default()).unwrap();
             assert_eq!(c.critical_gain, None);
@@ -530,6 +555,12 @@ mod tests {
             );
             assert!((m.phase_crossover_hz.unwrap() * TWO_PI * t - theta_p).abs() < 1e-7);
             assert!(m.stable);
+            // at the critical gain the poles leave the circle at the phase crossover's angle
+            // (N = 1: z = (1 ± j√3)/2, one sixth of the sample rate)
+            let f = dominant_mode_hz(&d, m.critical_gain.unwrap())
+                .unwrap()
+                .unwrap();
+            assert!((f * TWO_PI * t - theta_p).abs() < 1e-5, "{n}: {f}");
         }
     }
 

@@ -28,7 +28,9 @@ pub use analysis::{
     bandwidth, bode, dominant_poles, second_order_bandwidth, to_values, BandwidthOptions, BodeData,
     ComplexValue, DominantKind, DominantOptions, DominantPoles, FrequencyGrid,
 };
-pub use discrete::{critical_gain, margins, zoh, DiscreteSystem, MarginOptions, Margins, OpenLoop};
+pub use discrete::{
+    critical_gain, dominant_mode_hz, margins, zoh, DiscreteSystem, MarginOptions, Margins, OpenLoop,
+};
 pub use eig::eigenvalues;
 pub use poly::Polynomial;
 pub use ss::StateSpace;

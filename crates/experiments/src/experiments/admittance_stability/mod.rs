@@ -27,9 +27,21 @@
 //! `rel_tol`; the simulated limit is the geometric mean of the final bracket.
 //!
 //! **Variants.** The rigid arm of 3.1; the arm with its first structural mode
-//! ([`heavylift_sim::flexible_mode`], 7 Hz, 2 %). Each simulated limit is set beside the
-//! prediction of the sampled-data analysis (`heavylift_tune::sampled`) of the same
-//! configuration.
+//! ([`heavylift_sim::flexible_mode`], 7 Hz, 2 %); that arm with the controller's structural
+//! filter on the contact wrench, a low-pass (`filter`) or a notch (`notch`, at the frequency
+//! the prediction gives for the mode that goes unstable); that arm without joint friction —
+//! the very loop the linear prediction models. Each simulated limit is set beside the
+//! prediction of the sampled-data analysis (`heavylift_tune::arm_loop`) of the same
+//! configuration, and the frequency the simulation oscillates at beside the frequency of
+//! the mode the prediction finds leaving the unit circle.
+//!
+//! **Findings** (measured, see the report): with the joint friction the structural-mode
+//! loop limit-cycles at the predicted mode's frequency (24 Hz simulated, 21.7 predicted) but
+//! only at 4× the predicted K_A (the stick-slip friction damps it); without friction the
+//! simulated loop goes unstable first in a 13 Hz mode, at half the predicted K_A; with the
+//! notch both agree on the limit within 20 % and on a 11-12 Hz mode. Both filters lower the
+//! limit, simulated and predicted: their phase lag below the corner destabilises the lower
+//! mode.
 
 pub mod prediction;
 pub mod trial;
@@ -201,6 +213,8 @@ pub struct StabilityParams {
     pub search: SearchParams,
     /// The structural filter of the filtered variant (`kind` must not be off).
     pub filter: StructuralFilterParams,
+    /// The structural filter of the notched variant (`kind` must not be off).
+    pub notch: StructuralFilterParams,
     /// Checks.
     pub checks: CheckParams,
 }
@@ -298,6 +312,16 @@ impl StabilityParams {
         self.filter
             .validate(1.0 / self.timing.control_period_s)
             .map_err(|e| invalid("filter", e.to_string()))?;
+        if self.notch.kind == FilterKind::Off {
+            return Err(invalid(
+                "notch.kind",
+                "the notched variant needs `notch` or `low-pass`",
+            )
+            .into());
+        }
+        self.notch
+            .validate(1.0 / self.timing.control_period_s)
+            .map_err(|e| invalid("notch", e.to_string()))?;
         in_range(
             "checks.max_prediction_error_pct",
             self.checks.max_prediction_error_pct,
@@ -321,13 +345,24 @@ pub enum Variant {
     Rigid,
     /// The arm with its structural mode.
     Flexible,
-    /// The structural mode and the controller's structural filter.
+    /// The structural mode and the controller's structural filter (`filter`: the low-pass).
     Filtered,
+    /// The structural mode and the controller's second structural filter (`notch`).
+    Notched,
+    /// The structural mode without joint friction: the very loop the prediction models
+    /// (the linear model has no friction).
+    FlexibleFrictionless,
 }
 
 impl Variant {
     /// All variants, in order.
-    pub const ALL: [Variant; 3] = [Variant::Rigid, Variant::Flexible, Variant::Filtered];
+    pub const ALL: [Variant; 5] = [
+        Variant::Rigid,
+        Variant::Flexible,
+        Variant::Filtered,
+        Variant::Notched,
+        Variant::FlexibleFrictionless,
+    ];
 
     /// Metric suffix.
     pub fn key(&self) -> &'static str {
@@ -335,6 +370,8 @@ impl Variant {
             Variant::Rigid => "rigid",
             Variant::Flexible => "flexible",
             Variant::Filtered => "filtered",
+            Variant::Notched => "notched",
+            Variant::FlexibleFrictionless => "flexible_frictionless",
         }
     }
 
@@ -343,7 +380,9 @@ impl Variant {
         match self {
             Variant::Rigid => "rigid arm",
             Variant::Flexible => "structural mode",
-            Variant::Filtered => "structural mode + filter",
+            Variant::Filtered => "structural mode + low-pass",
+            Variant::Notched => "structural mode + notch",
+            Variant::FlexibleFrictionless => "structural mode, no joint friction",
         }
     }
 }
@@ -414,7 +453,7 @@ fn plant_params(p: &StabilityParams, model: &heavylift_model::Model, v: Variant)
     params.physics_dt_s = p.timing.physics_dt_s;
     params.gripper = heavylift_sim::Gripper::Rigid;
     params.sensors.seed = p.seed;
-    if !p.friction.enabled {
+    if !p.friction.enabled || v == Variant::FlexibleFrictionless {
         params.friction = PlantFrictionParams::none(n);
     } else {
         for k in 3..n {
@@ -455,6 +494,9 @@ fn controller_config(
     if v == Variant::Filtered {
         c.structural_filter = p.filter;
     }
+    if v == Variant::Notched {
+        c.structural_filter = p.notch;
+    }
     Ok(c)
 }
 
@@ -462,6 +504,38 @@ fn controller_config(
 struct VariantResult {
     search: Search,
     predicted: SampledAdmittance,
+}
+
+/// The search and the prediction of one variant.
+fn run_variant(
+    p: &StabilityParams,
+    model: &heavylift_model::Model,
+    v: Variant,
+) -> Result<VariantResult, RunError> {
+    let plant = plant_params(p, model, v);
+    let cfg = controller_config(p, model, v)?;
+    let scene = build_scene(p, model, plant.clone(), cfg.clone())?;
+    let s = search(p, &scene)?;
+    let op = s
+        .trials
+        .first()
+        .filter(|t| !t.unstable)
+        .and_then(|t| t.operating_point.as_ref())
+        .ok_or_else(|| {
+            RunError::Failed(format!(
+                "{}: the thesis-gain trial is unstable or has no contact: no operating point to linearise at",
+                v.label()
+            ))
+        })?;
+    // the analysed channel: the endpoint axis of the wing normal, the others as run
+    let mut lin = cfg;
+    lin.admittance.translational[scene.normal_axis] = p.search.start;
+    let predicted =
+        prediction::predict(model, op, scene.normal_axis, &plant, &lin, p.search.start)?;
+    Ok(VariantResult {
+        search: s,
+        predicted,
+    })
 }
 
 /// Runs the experiment.
@@ -473,37 +547,25 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
         return Err(invalid("pose.q_ref", "needs one value per joint, within the limits").into());
     }
     let mut out = Outcome::new("admittance-stability");
-    let mut results = Vec::new();
-    for (i, v) in Variant::ALL.iter().enumerate() {
-        crate::progress::report(i as f64 / 3.0);
-        let plant = plant_params(&p, &model, *v);
-        let cfg = controller_config(&p, &model, *v)?;
-        let scene = build_scene(&p, &model, plant.clone(), cfg.clone())?;
-        let s = search(&p, &scene)?;
-        let op = s
-            .trials
-            .first()
-            .filter(|t| !t.unstable)
-            .and_then(|t| t.operating_point.as_ref())
-            .ok_or_else(|| {
-                RunError::Failed(format!(
-                    "{}: the thesis-gain trial is unstable or has no contact: no operating point to linearise at",
-                    v.label()
-                ))
-            })?;
-        // the analysed channel: the endpoint axis of the wing normal, the others as run
-        let mut lin = cfg.clone();
-        lin.admittance.translational[scene.normal_axis] = p.search.start;
-        let predicted =
-            prediction::predict(&model, op, scene.normal_axis, &plant, &lin, p.search.start)?;
-        results.push((
-            *v,
-            VariantResult {
-                search: s,
-                predicted,
-            },
-        ));
-    }
+    // the variants are independent: one thread each (deterministic: nothing is shared but
+    // the parameters and the robot)
+    let results: Vec<Result<(Variant, VariantResult), RunError>> = std::thread::scope(|sc| {
+        let handles: Vec<_> = Variant::ALL
+            .iter()
+            .map(|v| {
+                let (p, model) = (&p, &model);
+                sc.spawn(move || run_variant(p, model, *v).map(|r| (*v, r)))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(RunError::Failed("a variant's thread panicked".into())))
+            })
+            .collect()
+    });
+    let results = results.into_iter().collect::<Result<Vec<_>, _>>()?;
     crate::progress::report(1.0);
     report(&p, &results, &mut out);
     Ok(out)
@@ -551,6 +613,19 @@ fn report(p: &StabilityParams, results: &[(Variant, VariantResult)], out: &mut O
             "Hz",
         );
         out.metric(format!("trials.{key}"), s.trials.len() as f64, "count");
+        // the frequency the loop oscillates at: the bracket's unstable trial, and the mode the
+        // prediction finds leaving the unit circle
+        let sim_hz = s
+            .trials
+            .iter()
+            .find(|t| Some(t.admittance) == s.unstable)
+            .map_or(f64::NAN, |t| t.frequency_hz);
+        out.metric(format!("simulated_oscillation_hz.{key}"), sim_hz, "Hz");
+        out.metric(
+            format!("predicted_oscillation_hz.{key}"),
+            r.predicted.unstable_mode_hz.unwrap_or(f64::NAN),
+            "Hz",
+        );
         out.metric(
             format!("largest_stable_admittance.{key}"),
             s.stable.unwrap_or(f64::NAN),
@@ -576,11 +651,12 @@ fn report(p: &StabilityParams, results: &[(Variant, VariantResult)], out: &mut O
             .push((format!("{} predicted", v.label()), pred.log10()));
         for t in &s.trials {
             out.notes.push(format!(
-                "{}: K_A {:.4e} m/(s·N): {} ({}), window amplitudes {:?} N",
+                "{}: K_A {:.4e} m/(s·N): {} ({}), last window at {:.1} Hz, window amplitudes {:?} N",
                 v.label(),
                 t.admittance,
                 if t.unstable { "unstable" } else { "stable" },
                 t.reason,
+                t.frequency_hz,
                 t.amplitudes_n
                     .iter()
                     .map(|a| (a * 100.0).round() / 100.0)
@@ -601,16 +677,13 @@ fn report(p: &StabilityParams, results: &[(Variant, VariantResult)], out: &mut O
         caption: "Oscillation amplitude of the contact force against K_A, with the simulated and predicted limits (issue 18)".into(),
         svg: crate::plot::render(&chart),
     });
-    out.check(
-        "prediction_error_pct.flexible",
-        "<=",
-        p.checks.max_prediction_error_pct,
-    );
-    out.check(
-        "prediction_error_pct.flexible",
-        ">=",
-        -p.checks.max_prediction_error_pct,
-    );
+    // with the joint friction (the realistic plant) and without it (the loop the prediction
+    // models)
+    for key in ["flexible", "flexible_frictionless"] {
+        let m = format!("prediction_error_pct.{key}");
+        out.check(&m, "<=", p.checks.max_prediction_error_pct);
+        out.check(&m, ">=", -p.checks.max_prediction_error_pct);
+    }
     for key in ["rigid", "flexible"] {
         out.check_flag(&format!("thesis_gain_stable.{key}"), true);
         out.check(
@@ -625,25 +698,32 @@ fn report(p: &StabilityParams, results: &[(Variant, VariantResult)], out: &mut O
             .and_then(|m| m.as_f64())
             .unwrap_or(f64::NAN)
     };
-    let (sf, sx) = (
-        lim("simulated_limit.filtered"),
+    let (sx, px) = (
         lim("simulated_limit.flexible"),
-    );
-    let (pf, px) = (
-        lim("predicted_limit.filtered"),
         lim("predicted_limit.flexible"),
     );
-    // the filter's effect: the prediction must get its direction right
-    let (rs, rp) = (sf / sx, pf / px);
-    out.metric("filter_effect_simulated", rs, "1");
-    out.metric("filter_effect_predicted", rp, "1");
-    out.check_custom(
-        "the prediction gets the direction of the filter's effect on the limit right (simulated ratio filtered/flexible, predicted on the same side of 1)",
-        rs,
-        "same side of 1 as",
-        rp,
-        (rs - 1.0) * (rp - 1.0) > 0.0,
-    );
+    let effects: Vec<(&str, f64, f64)> = ["filtered", "notched"]
+        .iter()
+        .map(|key| {
+            (
+                *key,
+                lim(&format!("simulated_limit.{key}")) / sx,
+                lim(&format!("predicted_limit.{key}")) / px,
+            )
+        })
+        .collect();
+    // each filter's effect: the prediction must get its direction right
+    for (key, rs, rp) in effects {
+        out.metric(format!("filter_effect_simulated.{key}"), rs, "1");
+        out.metric(format!("filter_effect_predicted.{key}"), rp, "1");
+        out.check_custom(
+            &format!("the prediction gets the direction of the {key} variant's effect on the limit right (simulated ratio to the unfiltered limit, predicted on the same side of 1)"),
+            rs,
+            "same side of 1 as",
+            rp,
+            (rs - 1.0) * (rp - 1.0) > 0.0,
+        );
+    }
     out.notes.push(format!(
         "limits are K_A along the wing normal (endpoint axis); the two in-plane axes keep {:.1e} m/(s·N) and the rotations {:.1e} rad/(s·N·m); prediction: heavylift_tune::arm_loop linearised at the end of the thesis-gain trial (joint positions, active contact points); plant with the thesis's joint friction (the linear model has none: friction only damps)",
         p.controller.other_admittance, p.controller.rotational_admittance

@@ -50,6 +50,9 @@ pub struct Trial {
     pub simulated_s: f64,
     /// Mean normal contact force over the last window, N.
     pub mean_force_n: f64,
+    /// Frequency of the oscillation in the last window, Hz ([`oscillation_hz`]; NaN when
+    /// no window was evaluated).
+    pub frequency_hz: f64,
     /// Normal contact force at every control sample from the start, N.
     pub force_n: Vec<f64>,
     /// The state at the end of the trial: where the loop is linearised.
@@ -187,6 +190,28 @@ pub fn amplitude(f: &[f64]) -> f64 {
     0.5 * (hi - lo)
 }
 
+/// Frequency of the oscillation in `f` sampled every `dt_s`, Hz: the sign changes of the
+/// detrended signal over twice its duration (NaN for fewer than 3 samples).
+pub fn oscillation_hz(f: &[f64], dt_s: f64) -> f64 {
+    let n = f.len();
+    if n < 3 {
+        return f64::NAN;
+    }
+    let nf = n as f64;
+    let xm = (nf - 1.0) / 2.0;
+    let ym = f.iter().sum::<f64>() / nf;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (i, y) in f.iter().enumerate() {
+        let dx = i as f64 - xm;
+        sxy += dx * (y - ym);
+        sxx += dx * dx;
+    }
+    let slope = sxy / sxx;
+    let r = |i: usize| f[i] - ym - slope * (i as f64 - xm);
+    let crossings = (1..n).filter(|&i| (r(i) > 0.0) != (r(i - 1) > 0.0)).count();
+    crossings as f64 / (2.0 * nf * dt_s)
+}
+
 /// The criterion on the window amplitudes so far: `Some(verdict, reason)` once decided.
 /// `last` is true after the last window (then it always decides).
 pub fn decide(c: &CriterionParams, amps: &[f64], last: bool) -> Option<(bool, &'static str)> {
@@ -243,6 +268,7 @@ pub fn run_trial(p: &StabilityParams, scene: &Scene, ka: f64) -> Result<Trial, R
     let mut amps = Vec::new();
     let mut first_contact: Option<f64> = None;
     let mut mean_force = f64::NAN;
+    let mut frequency = f64::NAN;
     let mut history = Vec::with_capacity((t.max_duration_s / dt) as usize + 1);
     let max_samples = (t.max_duration_s / dt).round() as usize;
     for k in 0..max_samples {
@@ -279,6 +305,7 @@ pub fn run_trial(p: &StabilityParams, scene: &Scene, ka: f64) -> Result<Trial, R
                     },
                     simulated_s: plant.time_s(),
                     mean_force_n: mean_force,
+                    frequency_hz: frequency,
                     force_n: history,
                     operating_point: None,
                 });
@@ -305,6 +332,7 @@ pub fn run_trial(p: &StabilityParams, scene: &Scene, ka: f64) -> Result<Trial, R
             mean_force = window.iter().sum::<f64>() / window.len() as f64;
             let lost = window.iter().any(|f| *f < c.contact_lost_n);
             amps.push(amplitude(&window));
+            frequency = oscillation_hz(&window, dt);
             window.clear();
             if lost {
                 return Ok(Trial {
@@ -314,6 +342,7 @@ pub fn run_trial(p: &StabilityParams, scene: &Scene, ka: f64) -> Result<Trial, R
                     reason: "contact lost",
                     simulated_s: now,
                     mean_force_n: mean_force,
+                    frequency_hz: frequency,
                     force_n: history,
                     operating_point: None,
                 });
@@ -329,6 +358,7 @@ pub fn run_trial(p: &StabilityParams, scene: &Scene, ka: f64) -> Result<Trial, R
                     reason,
                     simulated_s: now,
                     mean_force_n: mean_force,
+                    frequency_hz: frequency,
                     force_n: history,
                 });
             }
@@ -369,6 +399,20 @@ mod tests {
             "{}",
             amplitude(&sine)
         );
+    }
+
+    #[test]
+    fn oscillation_frequency_of_a_sine_on_a_ramp() {
+        let dt = 1e-3;
+        let f: Vec<f64> = (0..500)
+            .map(|i| {
+                let t = i as f64 * dt;
+                500.0 + 80.0 * t + 3.0 * (std::f64::consts::TAU * 12.0 * t + 0.3).sin()
+            })
+            .collect();
+        let hz = oscillation_hz(&f, dt);
+        // 12 periods in 0.5 s: 24 sign changes ± 1 at the ends
+        assert!((hz - 12.0).abs() <= 1.0, "{hz}");
     }
 
     #[test]
