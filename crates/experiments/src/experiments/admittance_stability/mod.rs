@@ -643,12 +643,14 @@ fn report(p: &StabilityParams, results: &[(Variant, VariantResult)], out: &mut O
             .map(|t| (t.admittance.log10(), t.last_amplitude_n()))
             .collect();
         chart.series.push(PlotSeries::points(v.label(), pts));
-        chart
-            .vlines
-            .push((format!("{} simulated", v.label()), sim.log10()));
-        chart
-            .vlines
-            .push((format!("{} predicted", v.label()), pred.log10()));
+        // a limit not found (stable to search.max) is not drawn
+        for (what, x) in [("simulated", sim), ("predicted", pred)] {
+            if x.is_finite() {
+                chart
+                    .vlines
+                    .push((format!("{} {what}", v.label()), x.log10()));
+            }
+        }
         for t in &s.trials {
             out.notes.push(format!(
                 "{}: K_A {:.4e} m/(s·N): {} ({}), last window at {:.1} Hz, window amplitudes {:?} N",
