@@ -45,7 +45,11 @@
 //!   with the nominal period, so a long period cannot make a long position step.
 //! * **Stops** ([`EStop`], `OperatorInput::protective_stop`): category 0 brakes now;
 //!   category 1 ramps the desired motion down within `stops.ramp_s` inside the joint limits,
-//!   then brakes; category 2 (protective) ramps down and holds with power.
+//!   then brakes; category 2 (protective) ramps down and holds with power. A ramp starts
+//!   from where the arm is (`q_des := q`): the joint servos trail `q_des` by about
+//!   `K_nd/K_p × q̇` (0.2 s of travel on the heavy-lift arm), which the arm would otherwise
+//!   travel after `q_des` stopped, so a stop from speed `v` travels about `v·ramp_s/2`
+//!   (fault-campaign: 0.071 m from 0.257 m/s, 1.10 × the ramp's own; 0.11 m without).
 //! * **Acknowledge** ([`AckRefusal`]): every latched fault, watchdog event and supervisor
 //!   event clears only on an acknowledge (rising edge) with valid measurements, the stop
 //!   inputs released and the force below the relief level; after an encoder jump the
@@ -510,9 +514,16 @@ impl TimingParams {
     /// Whether `dt` is within the accepted range around `nominal`.
     #[inline]
     pub fn accepts(&self, dt: f64, nominal: f64) -> bool {
+        self.accepts_within(dt, nominal, 0.0)
+    }
+
+    /// Whether `dt` is within the accepted range around `nominal`, give or take `tol` (s,
+    /// ≥ 0: the rounding of a clock difference, a few ulps of the clock's reading).
+    #[inline]
+    pub fn accepts_within(&self, dt: f64, nominal: f64, tol: f64) -> bool {
         dt.is_finite()
-            && dt >= self.min_period_factor * nominal
-            && dt <= self.max_period_factor * nominal
+            && dt >= self.min_period_factor * nominal - tol
+            && dt <= self.max_period_factor * nominal + tol
     }
 }
 

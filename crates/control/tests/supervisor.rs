@@ -479,6 +479,86 @@ fn stop_categories_0_1_2() {
     assert!(quiet(&s));
 }
 
+/// A category 1 or 2 stop starts from where the arm is: the servos' lag behind `q_des`
+/// (`K_nd/K_p × q̇`, about 0.2 s of travel) is not travelled after the ramp, so the stop
+/// takes little more than the ramp's own distance `v·ramp_s/2` (without the reset: 1.7 ×).
+#[test]
+fn a_controlled_stop_travels_about_its_ramp() {
+    let v = 0.2;
+    let transport = cartesian([0.0, 0.0, -v, 0.0, 0.0, 0.0]);
+    for stop in [
+        OperatorInput {
+            emergency_stop: Some(EStop::Category1),
+            ..transport
+        },
+        OperatorInput {
+            protective_stop: true,
+            ..transport
+        },
+    ] {
+        let mut l = Loop::heavy(|_, _| {});
+        l.run(1.5, &transport);
+        let ramp_s = l.c.config().supervisor.stops.ramp_s;
+        let before = l.plant.endpoint_pose().translation.vector;
+        l.step(&transport);
+        let p0 = l.plant.endpoint_pose().translation.vector;
+        let speed = (p0 - before).norm() / DT;
+        assert!(speed > 0.5 * v, "transport at {speed} m/s");
+        let mut travel: f64 = 0.0;
+        for _ in 0..(2.0 / DT) as usize {
+            l.step(&stop);
+            let p = l.plant.endpoint_pose().translation.vector;
+            travel = travel.max((p - p0).norm());
+        }
+        let ramp_m = speed * ramp_s / 2.0;
+        assert!(
+            travel > 0.8 * ramp_m && travel < 1.25 * ramp_m,
+            "{stop:?}: travelled {travel:.4} m from {speed:.3} m/s, the ramp alone {ramp_m:.4} m"
+        );
+    }
+}
+
+/// A period the timing rules accept (up to `max_period_factor` × nominal) integrates with
+/// that period, and the step stays within the joint's speed limit × the period: a joystick
+/// far over the limit is scaled down, never stepped.
+#[test]
+fn an_accepted_long_period_steps_within_the_speed_limit() {
+    let j = 5;
+    for (rate, factor) in [
+        (0.5, 1.9),
+        (0.5, 2.0),
+        (100.0, 1.9),
+        (100.0, 2.0),
+        (100.0, 0.5),
+    ] {
+        let mut l = Loop::heavy(|_, _| {});
+        let limit = l.c.config().joints[j]
+            .speed_limit
+            .min(l.model.joints[j].velocity_limit);
+        let mut r = [0.0; 6];
+        r[j] = rate;
+        let jog = OperatorInput {
+            joystick: Joystick::Joint(r),
+            ..OperatorInput::default()
+        };
+        l.run(0.05, &jog);
+        let before = l.c.q_des()[j];
+        l.plant.read(&mut l.m);
+        let period = factor * DT;
+        let t = l.c.status().time_s + period;
+        l.m.time_s = t;
+        let s = *l.c.update(t, period, &l.m, &jog, &mut l.cmd);
+        assert_eq!(s.fault, None, "period {factor} × nominal refused");
+        let step = (l.c.q_des()[j] - before).abs();
+        let want = rate.min(limit) * period;
+        assert!(
+            (step - want).abs() <= 1e-12 + 1e-9 * want,
+            "rate {rate}, period {factor} × nominal: step {step}, want {want}"
+        );
+        assert!(step <= limit * period * (1.0 + 1e-9));
+    }
+}
+
 #[test]
 fn a_non_finite_joystick_on_the_switch_frame_is_a_fault() {
     let mut l = Loop::heavy(|_, _| {});

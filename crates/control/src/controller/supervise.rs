@@ -160,8 +160,7 @@ impl Controller {
                             category: StopCategory::One
                         }
                 ) {
-                    let v = self.qd_des;
-                    self.sup.start_stop(StopCategory::One, &v);
+                    self.begin_stop(StopCategory::One, sample, m);
                 }
             }
             None => {}
@@ -169,8 +168,7 @@ impl Controller {
         if input.protective_stop {
             self.sup.latch(SafetyEvent::ProtectiveStop);
             if matches!(self.sup.state, SafeState::Normal) {
-                let v = self.qd_des;
-                self.sup.start_stop(StopCategory::Two, &v);
+                self.begin_stop(StopCategory::Two, sample, m);
             }
         }
         if sample.ack {
@@ -183,6 +181,22 @@ impl Controller {
         }
         sample.hold = self.safe == SafeAction::Hold;
         Ok(())
+    }
+
+    /// A category 1 or 2 stop begins: the desired rates ramp down from their present value
+    /// (`directive`), and the ramp starts from where the arm is (`q_des := q`, valid
+    /// measurements only). The joint servos trail `q_des` while moving (the natural damping
+    /// `K_nd`: a lag of about `K_nd/K_p × q̇`, 0.2 s of travel on the heavy-lift arm);
+    /// without the reset the arm would travel that lag after `q_des` stopped, nearly
+    /// doubling the stopping distance (0.11 m instead of the ramp's 0.06 m from 0.25 m/s).
+    fn begin_stop(&mut self, category: StopCategory, sample: &Sample, m: &Measurements) {
+        let v = self.qd_des;
+        self.sup.start_stop(category, &v);
+        if sample.valid {
+            for (d, q) in self.q_des.iter_mut().zip(&m.q).take(self.n) {
+                *d = *q;
+            }
+        }
     }
 
     /// The acknowledge rules (module doc of [`crate::supervisor`]).

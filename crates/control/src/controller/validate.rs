@@ -107,8 +107,11 @@ impl Controller {
                 signal: Signal::Clock,
             });
         }
-        let prev = self.sup.prev_time_s.replace(time_s);
-        let advance = time_s - prev?;
+        let prev = self.sup.prev_time_s.replace(time_s)?;
+        let advance = time_s - prev;
+        // The difference of two clock readings is rounded to a few ulps of the readings: a
+        // clock exactly at the edge of the range is accepted.
+        let tol = 4.0 * f64::EPSILON * time_s.abs().max(prev.abs());
         if advance < 0.0 {
             Some(Fault::OutOfOrder {
                 signal: Signal::Clock,
@@ -122,7 +125,7 @@ impl Controller {
             .config
             .supervisor
             .timing
-            .accepts(advance, self.nominal_dt)
+            .accepts_within(advance, self.nominal_dt, tol)
         {
             Some(Fault::OutOfRange {
                 signal: Signal::Clock,

@@ -25,8 +25,11 @@
 //!   after the fault was injected (`false_alarm`: one before it);
 //! * `displacement_after_detection_m`: the largest endpoint displacement from where it was
 //!   at detection (the plant's true endpoint);
-//! * stop scenarios: `speed_at_stop_m_s`, `stopping_distance_m`, `stopping_time_s`
-//!   (endpoint speed below 1 mm/s);
+//! * stop scenarios: `speed_at_stop_m_s`, `stopping_distance_m` (the largest endpoint
+//!   displacement from where the stop began), `stopping_time_s` (the first time the endpoint
+//!   speed is below 1 mm/s), `creep_after_rest_m` (the largest displacement from that rest
+//!   position afterwards: the wrist's stick-slip while the servos hold); for categories 1 and
+//!   2 `stop_overrun_ratio`, the stopping distance over the ramp's own, `v·ramp_s/2`;
 //! * `final_state` as flags `braked`, `holding_with_power`; the notes say which fault or
 //!   event each scenario latched and the state it ended in.
 //!
@@ -35,7 +38,9 @@
 //! checks.max_time_over_limit_s` (50 ms), no alarm before the fault; for every scenario
 //! where the table says a fault is due: `detected`. The push-600 scenario also
 //! checks that a mode toggle does not clear the over-force and that the relief ends below
-//! 20 % of the limit; the encoder-slip one that the slipped reading is not accepted on a
+//! 20 % of the limit; the category 1 and 2 stops that `stop_overrun_ratio ≤
+//! checks.max_stop_overrun_ratio` (1.25: the stop travels little more than its ramp); the
+//! encoder-slip one that the slipped reading is not accepted on a
 //! plain acknowledge; the update-gap one that the plant's watchdog braked.
 //!
 //! The plant's brake is ideal (it locks the joints within one physics step), so the
@@ -143,6 +148,14 @@ pub struct CheckLimits {
     pub max_peak_ratio: f64,
     /// Largest time over the limit, s. Default 0.05.
     pub max_time_over_limit_s: f64,
+    /// Largest stopping distance of a category 1 or 2 stop over the ramp's own
+    /// (`v·ramp_s/2`), ratio. Range [1, 10]. Default 1.25.
+    #[serde(default = "default_stop_overrun")]
+    pub max_stop_overrun_ratio: f64,
+}
+
+fn default_stop_overrun() -> f64 {
+    1.25
 }
 
 /// Every parameter of `fault-campaign`.
@@ -243,6 +256,12 @@ impl FaultCampaignParams {
             self.checks.max_time_over_limit_s,
             0.0,
             10.0,
+        )?;
+        in_range(
+            "checks.max_stop_overrun_ratio",
+            self.checks.max_stop_overrun_ratio,
+            1.0,
+            10.0,
         )
     }
 }
@@ -320,6 +339,7 @@ struct Result1 {
     speed_at_stop_m_s: f64,
     stopping_distance_m: f64,
     stopping_time_s: f64,
+    creep_after_rest_m: f64,
     braked: bool,
     holding: bool,
     final_state: String,
@@ -426,7 +446,7 @@ fn run_one(
     let mut detected_pos: Option<Vector3<f64>> = None;
     let mut stop_pos: Option<Vector3<f64>> = None;
     let mut prev_pos: Option<Vector3<f64>> = None;
-    let mut still_since: Option<f64> = None;
+    let mut rest: Option<(f64, Vector3<f64>)> = None;
     let mut toggle_ok = true;
     let mut after_relief_force: Option<f64> = None;
     let mut gap_started = false;
@@ -628,9 +648,10 @@ fn run_one(
             if let Some(p0) = stop_pos {
                 out.stopping_distance_m = out.stopping_distance_m.max((pos - p0).norm());
                 if v < 1e-3 {
-                    still_since.get_or_insert(now);
-                } else {
-                    still_since = None;
+                    rest.get_or_insert((now, pos));
+                }
+                if let Some((_, p_rest)) = rest {
+                    out.creep_after_rest_m = out.creep_after_rest_m.max((pos - p_rest).norm());
                 }
             }
         }
@@ -653,7 +674,7 @@ fn run_one(
         }
     }
     if transport {
-        out.stopping_time_s = still_since.map_or(f64::NAN, |t| t - f.stop_at_s);
+        out.stopping_time_s = rest.map_or(f64::NAN, |(t, _)| t - f.stop_at_s);
     }
     if kind == Kind::HardPush {
         out.survived_toggle = Some(toggle_ok);
@@ -699,12 +720,14 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
     let mut out = Outcome::new("fault-campaign");
     let mut limit = f64::NAN;
     let mut rating = f64::INFINITY;
+    let mut ramp_s = f64::NAN;
     if let Ok(model) = heavylift_model::load(&p.robot) {
         for j in model.joints.iter().take(3) {
             rating = rating.min(j.actuator_rating.unwrap_or(f64::INFINITY));
         }
         if let Some(c) = heavylift_control::ControllerConfig::for_robot(&model.name) {
             limit = c.supervisor.force.limit_n;
+            ramp_s = c.supervisor.stops.ramp_s;
         }
     }
     out.metric("force_limit_n", limit, "N");
@@ -748,6 +771,20 @@ pub fn run(config: &ExperimentConfig) -> Result<Outcome, RunError> {
                 "m",
             );
             out.metric(format!("stopping_time_s.{n}"), r.stopping_time_s, "s");
+            out.metric(format!("creep_after_rest_m.{n}"), r.creep_after_rest_m, "m");
+            if !matches!(sc.kind, Kind::Stop(StopInput::EStop(EStop::Category0))) {
+                let ramp_m = r.speed_at_stop_m_s * ramp_s / 2.0;
+                out.metric(
+                    format!("stop_overrun_ratio.{n}"),
+                    r.stopping_distance_m / ramp_m,
+                    "1",
+                );
+                out.check(
+                    &format!("stop_overrun_ratio.{n}"),
+                    "<=",
+                    p.checks.max_stop_overrun_ratio,
+                );
+            }
         }
         out.notes.push(format!(
             "{n}: {} → {}{}",
