@@ -6,6 +6,12 @@
 //!
 //! The measurements are a plausible moving state (built once); the sequence counter and
 //! time advance every call so the stale-sensor checks pass.
+//!
+//! The `*_supervisor_off` variants run the same update with the safety supervisor's force
+//! channels, cross-check, plausibility rules and force limit switched off
+//! (`supervisor.enabled = false`; the stops, timing rules and clamps always run): the
+//! difference is what the supervisor costs per update (it reuses the pipeline's dynamics:
+//! the momentum observer needs no second RNEA or CRBA).
 
 use divan::{black_box, Bencher};
 use heavylift_control::{Controller, ControllerConfig, Joystick, Mode, OperatorInput};
@@ -20,7 +26,11 @@ fn main() {
 use core::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 const Q: [f64; 6] = [0.0, -FRAC_PI_3, 1.05, FRAC_PI_3, FRAC_PI_6, 0.3];
 
-fn setup(mode: Mode, contact_ff: bool) -> (Controller, Measurements, Commands, OperatorInput) {
+fn setup(
+    mode: Mode,
+    contact_ff: bool,
+    supervisor: bool,
+) -> (Controller, Measurements, Commands, OperatorInput) {
     let model = builtin("heavy-lift-light").unwrap();
     let mut m = Measurements::new(&model, 3);
     for (i, v) in Q.iter().enumerate() {
@@ -33,6 +43,7 @@ fn setup(mode: Mode, contact_ff: bool) -> (Controller, Measurements, Commands, O
     let cmd = Commands::new(&model);
     let mut config = ControllerConfig::heavy_lift_light();
     config.contact_feedforward.enabled = contact_ff;
+    config.supervisor.enabled = supervisor;
     let mut c = Controller::configure(model, config).unwrap();
     c.activate(&m).unwrap();
     let input = match mode {
@@ -54,8 +65,8 @@ fn setup(mode: Mode, contact_ff: bool) -> (Controller, Measurements, Commands, O
     (c, m, cmd, input)
 }
 
-fn bench_mode(b: Bencher, mode: Mode, contact_ff: bool) {
-    let (mut c, mut m, mut cmd, input) = setup(mode, contact_ff);
+fn bench_mode(b: Bencher, mode: Mode, contact_ff: bool, supervisor: bool) {
+    let (mut c, mut m, mut cmd, input) = setup(mode, contact_ff, supervisor);
     let mut t = 0.0;
     b.bench_local(|| {
         t += 1e-3;
@@ -70,17 +81,27 @@ fn bench_mode(b: Bencher, mode: Mode, contact_ff: bool) {
 
 #[divan::bench(sample_count = 2000)]
 fn update_position_mode(b: Bencher) {
-    bench_mode(b, Mode::Position, false);
+    bench_mode(b, Mode::Position, false, true);
+}
+
+#[divan::bench(sample_count = 2000)]
+fn update_position_mode_supervisor_off(b: Bencher) {
+    bench_mode(b, Mode::Position, false, false);
 }
 
 #[divan::bench(sample_count = 2000)]
 fn update_insertion_mode(b: Bencher) {
-    bench_mode(b, Mode::Insertion, false);
+    bench_mode(b, Mode::Insertion, false, true);
+}
+
+#[divan::bench(sample_count = 2000)]
+fn update_insertion_mode_supervisor_off(b: Bencher) {
+    bench_mode(b, Mode::Insertion, false, false);
 }
 
 /// Insertion mode with the contact-load feed-forward on (one more endpoint Jacobian at the
 /// measured joints and `J_Eᵀ·W`).
 #[divan::bench(sample_count = 2000)]
 fn update_insertion_mode_contact_feedforward(b: Bencher) {
-    bench_mode(b, Mode::Insertion, true);
+    bench_mode(b, Mode::Insertion, true, true);
 }
