@@ -13,9 +13,10 @@
 //! * **manual**: `representative-task`'s compensated run to the end of the leg; the leg's
 //!   time, peaks and tracking error are measured over `[leg.from_s, leg.to_s]`. Its desired
 //!   joints at those two times are the autonomous move's start and goal.
-//! * **time**, **power**: the same plant and controller run the task's scripted joystick up to
-//!   `leg.from_s` (the lift to B and the acquisition hold, so the friction observers have
-//!   learnt what they learn there in the manual run); then the move from the controller's
+//! * **time**, **power**: the same plant and controller (but see *Breakaway*) run the task's
+//!   scripted joystick up to `leg.from_s` (the lift to B and the acquisition hold, so the
+//!   friction observers have learnt what they learn there in the manual run); then the move
+//!   from the controller's
 //!   desired joints (B) to the manual run's desired joints at `leg.to_s` (E) is planned with
 //!   the controller's own model and played by the [`TransportExecutor`] through the joystick
 //!   input until it is done, then held for `intervention.settle_s`.
@@ -25,6 +26,16 @@
 //!   emergency stop pressed. The executor decelerates on the path at the plan's stop
 //!   deceleration and hands control back; then the operator's joystick moves joint 1 for
 //!   `handback_s` (is control really back?).
+//!
+//! # Breakaway
+//! With `[breakaway] enabled` (default) the autonomous runs' controller differs from the
+//! manual run's in one thing: the direct-drive joints' Friedland-Park observers use the
+//! thesis's composite law (4.4: compensation at rest in the direction of the joint error) and
+//! start from the controller's own friction model (its insertion-mode feed-forward, Table 24
+//! at the 0.94 gain) at rest under the model's gravity torque at B. Without it the observers
+//! start from zero (joint 6 has not moved before B) and give nothing at rest, so joint 6
+//! sticks until its PID error breaks it free and then slips past the plan. A person moving
+//! the joystick ramps slowly and never sees this; a time-optimal plan does.
 //!
 //! # The measures
 //! Peak speeds are the plant's joint speeds over each joint's velocity limit (robot file);
@@ -46,11 +57,13 @@ use heavylift_control::autonomy::{
     plan_transport, Objective, PlanParams, StopReason, TransportExecutor, TransportState,
     WatchInput, WatchdogParams,
 };
+use heavylift_control::friction_observer::CompensationLaw;
 use heavylift_control::{
     CompensationConfig, Controller, ControllerConfig, Joystick, OperatorInput,
 };
+use heavylift_model::friction::FrictionInput;
 use heavylift_model::io::{Commands, Hardware, Measurements, Wrench};
-use heavylift_model::{forward_kinematics, Data, Model};
+use heavylift_model::{forward_kinematics, gravity_torques, Data, Model};
 use heavylift_sim::{Gripper, Plant, PlantParams};
 use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
@@ -104,6 +117,20 @@ pub struct InterventionCfg {
     pub handback_s: f64,
 }
 
+/// How the direct-drive joints' friction observers start an autonomous move.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BreakawayCfg {
+    /// `true`: every direct-drive joint's Friedland-Park observer uses the thesis's composite
+    /// law (4.4, [`CompensationLaw::COMPOSITE_DEFAULT`]: full compensation at rest from a
+    /// 5 mrad joint error, in the error's direction) and starts from the controller's own
+    /// friction model (its insertion-mode feed-forward, Table 24 at the 0.94 gain) at rest
+    /// under the model's gravity torque at the move's start. `false`: the standard law (2.10)
+    /// from zero, as in the manual run: the joint sticks until its PID error alone breaks
+    /// it free (joint 6: ~0.1 rad), then slips past the plan. Default true.
+    pub enabled: bool,
+}
+
 /// Goals.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -131,6 +158,8 @@ pub struct Params {
     /// The executor's watchdog.
     #[serde(default)]
     pub watchdog: WatchdogParams,
+    /// Friction at breakaway in the autonomous runs.
+    pub breakaway: BreakawayCfg,
     /// The interventions.
     pub intervention: InterventionCfg,
     /// Goals.
@@ -208,6 +237,7 @@ struct Manual {
     peaks: Peaks,
     tracking_max_m: f64,
     tracking_mean_m: f64,
+    q_start: [f64; 6],
     q_goal: [f64; 6],
 }
 
@@ -229,7 +259,7 @@ struct Auto {
     losses_s: f64,
     limit_scale: f64,
     /// (t, path s, endpoint speed m/s) every record period.
-    trace: Vec<[f64; 3]>,
+    trace: Vec<[f64; 7]>,
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -268,7 +298,11 @@ fn manual_leg(p: &Params, task: &rt::Params, gripper: Gripper) -> Result<Manual,
     let rating = p.plan.limits.linear_actuator_force_n;
     let mut peaks = Peaks::default();
     let mut q_goal = [f64::NAN; 6];
+    let mut q_start = [f64::NAN; 6];
     let mut hook = |tt: f64, m: &mut Measurements, plant: &mut Plant, c: &mut Controller| {
+        if tt <= from {
+            q_start.copy_from_slice(&c.q_des()[..6]);
+        }
         if tt <= to {
             q_goal.copy_from_slice(&c.q_des()[..6]);
         }
@@ -299,8 +333,43 @@ fn manual_leg(p: &Params, task: &rt::Params, gripper: Gripper) -> Result<Manual,
         peaks,
         tracking_max_m: tracking.max_m,
         tracking_mean_m: tracking.mean_m,
+        q_start,
         q_goal,
     })
+}
+
+/// [`BreakawayCfg`]: the composite law on every joint that has an observer and a
+/// feed-forward model, each observer's initial estimates the model's friction at rest under
+/// the gravity torque at `q_start` (direct drive: the motor torque is the joint torque).
+fn seed_breakaway(
+    model: &Model,
+    config: &mut ControllerConfig,
+    q_start: &[f64; 6],
+) -> Result<(), RunError> {
+    let mut data = Data::new(model);
+    gravity_torques(model, &mut data, q_start, &model.gravity)
+        .map_err(|e| RunError::Failed(format!("gravity torques at B: {e}")))?;
+    for (j, jc) in config.joints.iter_mut().enumerate() {
+        let (Some(obs), Some(ff)) = (jc.observer.as_mut(), jc.feedforward.as_ref()) else {
+            continue;
+        };
+        let at_rest = ff.gain
+            * ff.law.magnitude(&FrictionInput {
+                velocity: 0.0,
+                motor_torque: data.gravity_torque[j],
+                ..FrictionInput::default()
+            });
+        if !(at_rest.is_finite() && at_rest >= 0.0) {
+            return Err(RunError::Failed(format!(
+                "joint {}: friction model at rest gives {at_rest}",
+                j + 1
+            )));
+        }
+        let seed = obs.estimate_limit_nm.map_or(at_rest, |l| at_rest.min(l));
+        obs.law = CompensationLaw::COMPOSITE_DEFAULT;
+        obs.initial_estimate_nm = [seed; 2];
+    }
+    Ok(())
 }
 
 /// The endpoint position (base frame) of `q` in `model`.
@@ -350,6 +419,9 @@ fn autonomous(
         observers: run.observers,
         ..config.compensation
     };
+    if p.breakaway.enabled {
+        seed_breakaway(&model, &mut config, &manual.q_start)?;
+    }
     let actuation = config.actuation;
     let mut c =
         Controller::configure(model.clone(), config).map_err(|e| failed("controller", &e))?;
@@ -517,8 +589,15 @@ fn autonomous(
             }
         }
         if k % rec == 0 {
-            out.trace
-                .push([t, ex.path_position(), (ep - last_ep).norm() / tc]);
+            out.trace.push([
+                t,
+                ex.path_position(),
+                (ep - last_ep).norm() / tc,
+                c.q_des()[5],
+                plant.q()[5],
+                plant.qd()[5],
+                c.observer_estimates()[5],
+            ]);
             if what == Intervention::None && t <= duration {
                 desired.push(c.desired_endpoint_pose().translation.vector);
                 actual.push(ep);
@@ -721,7 +800,15 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
     for (name, a) in autos.iter().chain(stops.iter()) {
         let mut s = Series::new(
             &format!("{name}_trace"),
-            &["t_s", "path_position", "endpoint_speed_m_s"],
+            &[
+                "t_s",
+                "path_position",
+                "endpoint_speed_m_s",
+                "q6_des_rad",
+                "q6_rad",
+                "qd6_rad_s",
+                "observer6_estimate_nm",
+            ],
         );
         for r in &a.trace {
             s.push(r);
@@ -763,11 +850,21 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
         );
     }
     out.notes.push(
-        "Joint 6 (Table 11's soft K_P = 1470 N·m/rad against Table 24's friction, its observer \
-         at zero after the acquisition hold) sticks at the start of the move, lags the plan by \
-         up to ~0.14 rad, then slips past the plan speed: that sets the peak joint-6 speed \
-         fraction and the tracking error; the lag also adds to the stop distance \
-         (lag_at_stop_m). The planner has no torque feed-forward and no jerk limit."
+        if p.breakaway.enabled {
+            "Breakaway: the direct-drive joints' observers use the composite law (4.4) and start \
+             from the controller's Table 24 model at rest under its gravity torque at B, so joint 6 \
+             does not stick at the start of the move (with [breakaway] enabled = false it sticks \
+             until its PID error alone, ~0.1 rad against Table 11's K_P = 1470 N·m/rad, breaks it \
+             free, then slips past the plan at 1.17x its speed limit, 32 mm tracking error). \
+             Joint 6's acceleration limit is 0.1 rad/s²: its friction grows fivefold with speed \
+             and the observer lags a harder deceleration. The planner has no torque \
+             feed-forward and no jerk limit."
+        } else {
+            "Breakaway compensation off: the observers use the standard law (2.10) from zero, as in \
+             the manual run; joint 6 sticks at the start until its PID error alone breaks it \
+             free, then slips past the plan speed (the peak joint-6 speed fraction and the \
+             tracking error); the lag also adds to the stop distance (lag_at_stop_m)."
+        }
             .into(),
     );
     Ok(out)
