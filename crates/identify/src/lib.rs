@@ -30,6 +30,7 @@ pub mod fit;
 pub mod payload;
 pub mod refit;
 pub mod sample;
+pub mod slot;
 
 pub use crop::{crop, crop_samples, last_window, CropConfig, CropReport};
 pub use error::IdentifyError;

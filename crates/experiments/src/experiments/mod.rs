@@ -39,6 +39,7 @@ pub static ALL: &[ExperimentEntry] = &[
     field::payload_identification::ENTRY,
     field::disturbance_study::ENTRY,
     field::autonomous_transport::ENTRY,
+    field::slot_localisation::ENTRY,
     fault_campaign::ENTRY,
     admittance_stability::ENTRY,
 ];

@@ -16,6 +16,7 @@
 pub mod autonomous_transport;
 pub mod disturbance_study;
 pub mod payload_identification;
+pub mod slot_localisation;
 
 use heavylift_control::Controller;
 use heavylift_model::io::Measurements;
