@@ -23,6 +23,7 @@
 //! * a lateral force outside the friction cone: only a slot wall (or its lip) pushes that
 //!   way, on the side opposite the force: the lug's extreme corner on that side is on the
 //!   wall: a **wall point** `(x, z, side)`.
+//!
 //! Several contacts at once (both lugs, both faces) are what the split resolves; a sample that
 //! fits neither case (too little force, a lug whose share is ambiguous) is not used.
 //!
@@ -33,6 +34,7 @@
 //!   give a position without a wild angle;
 //! * the underside: `h = h₀ + a·x + b·z` over the plane points, with weak priors on the two
 //!   slopes (a narrow spread of points across the slot cannot tell a tilt).
+//!
 //! Each comes with its 1σ uncertainty from the residuals (variance floored by
 //! `min_sigma_m`) through `(AᵀA)⁻¹`, plus `min_sigma_m` as a systematic error (neighbouring
 //! samples are not independent: they share the contact and the kinematic errors) — on the
@@ -191,10 +193,11 @@ impl SlotLocaliser {
     pub fn new(lugs: [LugGeometry; 2], params: SlotLocaliserParams) -> Result<Self, String> {
         params.validate()?;
         for (i, l) in lugs.iter().enumerate() {
-            if !(l.width_m.is_finite() && l.width_m > 0.0)
-                || !(l.length_m.is_finite() && l.length_m > 0.0)
-                || !l.top_center_payload.iter().all(|v| v.is_finite())
-            {
+            let sizes = l.width_m.is_finite()
+                && l.width_m > 0.0
+                && l.length_m.is_finite()
+                && l.length_m > 0.0;
+            if !sizes || !l.top_center_payload.iter().all(|v| v.is_finite()) {
                 return Err(format!(
                     "lug {i}: width, length and top centre must be finite, sizes > 0"
                 ));
@@ -592,8 +595,10 @@ mod tests {
         bad.force.x = f64::NAN;
         assert_eq!(est.push(&bad), 0);
         assert_eq!(est.rejected(), 1);
-        let mut p = SlotLocaliserParams::default();
-        p.slot_width_m = 0.0;
+        let p = SlotLocaliserParams {
+            slot_width_m: 0.0,
+            ..SlotLocaliserParams::default()
+        };
         assert!(SlotLocaliser::new(LUGS, p).is_err());
         let mut same = LUGS;
         same[1].top_center_payload[2] = same[0].top_center_payload[2];

@@ -18,6 +18,7 @@
 //!   `torque_noise_nm` noise and a per-trial residual bias (1σ `force_bias_n`,
 //!   `torque_bias_nm`: what a tare leaves), moved to the payload origin with the perceived
 //!   pose.
+//!
 //! The estimate's error against the truth is measured after every second of sliding.
 //!
 //! # Not done here
@@ -398,19 +399,15 @@ pub fn run(cfg: &ExperimentConfig) -> Result<Outcome, RunError> {
                 }
                 walls += e.wall_points[0] + e.wall_points[1];
                 let k = i + 1;
+                out.metric(format!("offset_error_m.t{k}"), e.offset_m - tr.truth.0, "m");
                 out.metric(
-                    &format!("offset_error_m.t{k}"),
-                    e.offset_m - tr.truth.0,
-                    "m",
-                );
-                out.metric(
-                    &format!("yaw_error_deg.t{k}"),
+                    format!("yaw_error_deg.t{k}"),
                     (e.yaw_rad - tr.truth.1).to_degrees(),
                     "deg",
                 );
-                out.metric(&format!("offset_sigma_m.t{k}"), e.offset_sigma_m, "m");
+                out.metric(format!("offset_sigma_m.t{k}"), e.offset_sigma_m, "m");
                 out.metric(
-                    &format!("yaw_sigma_deg.t{k}"),
+                    format!("yaw_sigma_deg.t{k}"),
                     e.yaw_sigma_rad.to_degrees(),
                     "deg",
                 );
