@@ -72,11 +72,11 @@ pub struct TransportLimits {
     /// Default 0.8 (the rest for the feedback's corrections).
     pub velocity_fraction: f64,
     /// Joint acceleration limits, rad/s² (m/s² for a prismatic joint), joint order. Each > 0.
-    /// Default (0.1, 0.1, 0.1, 0.3, 0.3, 0.1): chosen (the thesis gives none) by the order of
-    /// what Table 11's loops follow; joint 6 gets 0.1 because its Table 24 friction grows
-    /// fivefold with speed and the Friedland-Park observer, estimating a constant magnitude,
-    /// lags a harder deceleration: with 0.3 the joint overshoots a stopping plan by ~0.06 rad
-    /// (`autonomous-transport` measures it).
+    /// Default (0.1, 0.1, 0.1, 0.3, 0.3, 0.3): chosen (the thesis gives none) by the order of
+    /// what Table 11's loops follow. `autonomous-transport` gives joint 6 0.1: its Table 24
+    /// friction grows fivefold with speed and the Friedland-Park observer, estimating a
+    /// constant magnitude, lags a harder deceleration (with 0.3 the joint overshoots a
+    /// stopping plan by ~0.06 rad); the price is a longer stop.
     pub acceleration: [f64; MAX_JOINTS],
     /// Fraction of each actuator's rating the plan may load it to. Range (0, 1]. Default 0.6
     /// (the rest for friction, which the plan does not model, and the feedback).
@@ -94,7 +94,7 @@ impl Default for TransportLimits {
     fn default() -> Self {
         Self {
             velocity_fraction: 0.8,
-            acceleration: [0.1, 0.1, 0.1, 0.3, 0.3, 0.1],
+            acceleration: [0.1, 0.1, 0.1, 0.3, 0.3, 0.3],
             effort_fraction: 0.6,
             linear_actuator_force_n: 150_000.0,
             position_margin: 0.005,
