@@ -559,6 +559,38 @@ fn an_accepted_long_period_steps_within_the_speed_limit() {
     }
 }
 
+/// The cross-check: a contact-sensor reading the joints do not feel (a 1500 N bias, under
+/// the force limit, nothing touching) disagrees with the joint side on joints 1-3 beyond
+/// their bound: `ChannelDisagreement`, hold. The same reading felt by the joints too (a real
+/// push) is no disagreement: the nominal test above.
+#[test]
+fn a_contact_sensor_reading_the_joints_do_not_feel_is_a_channel_disagreement() {
+    let mut l = Loop::heavy(|_, _| {});
+    let still = OperatorInput::default();
+    let s = l.run(0.3, &still);
+    assert!(quiet(&s), "{s:?}");
+    let mut s = s;
+    let mut at = None;
+    for k in 0..(0.5 / DT) as usize {
+        s = l.step_with(&still, |m| {
+            m.contact_wrench.force += Vector3::new(0.0, 0.0, 1500.0);
+        });
+        if s.fault.is_some() {
+            at = Some(k);
+            break;
+        }
+    }
+    let k = at.expect("no fault in 0.5 s");
+    assert!(
+        matches!(s.fault, Some(Fault::ChannelDisagreement { joint, residual, bound })
+            if joint < 3 && residual.abs() > bound),
+        "after {k} ms: {:?}",
+        s.fault
+    );
+    assert!(s.safety.cross_check_ratio > 1.0);
+    assert_eq!(s.safe_action, SafeAction::Hold);
+}
+
 #[test]
 fn a_non_finite_joystick_on_the_switch_frame_is_a_fault() {
     let mut l = Loop::heavy(|_, _| {});
