@@ -495,6 +495,46 @@ pub fn run_sweep(
     })
 }
 
+/// One sweep trial as an [`Outcome`](crate::outcome::Outcome): the drawn values as
+/// `sampled.NAME` (unit from the name's unit token; `redraws` counts; the rest are ratios,
+/// coefficients or a side's sign), then `success`, `insertion_time_s`, `peak_contact_force_n`,
+/// `sustained_contact_force_n` and a note naming the seed and the failure. Shared by the
+/// operated insertions (full scale and AdeptOne), which add their own series and plots.
+pub fn trial_outcome(
+    name: &str,
+    seed: u64,
+    sampled: &BTreeMap<String, f64>,
+    o: &TrialOutcome,
+) -> crate::outcome::Outcome {
+    let mut out = crate::outcome::Outcome::new(name);
+    for (k, v) in sampled {
+        let unit = match crate::outcome::unit_implied_by_name(k) {
+            Some(u) => u,
+            None if k == "redraws" => "count",
+            None => "1",
+        };
+        out.metric(format!("sampled.{k}"), *v, unit);
+    }
+    out.flag("success", o.success);
+    out.metric(
+        "insertion_time_s",
+        o.insertion_time_s.unwrap_or(f64::NAN),
+        "s",
+    );
+    out.metric("peak_contact_force_n", o.peak_contact_force_n, "N");
+    out.metric(
+        "sustained_contact_force_n",
+        o.sustained_contact_force_n,
+        "N",
+    );
+    out.notes.push(format!(
+        "trial seed {seed}: {}; {}",
+        o.failure.as_deref().unwrap_or("inserted and seated"),
+        o.note
+    ));
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -523,29 +523,7 @@ pub fn trial_detail(config: &ExperimentConfig, seed: u64) -> Result<Outcome, Run
     let p = params(config)?;
     let (case, values) = AdeptCase::draw(&p, seed);
     let r = run_case(&p, &case, true, (0.0, 1.0))?;
-    let mut out = Outcome::new(&config.name);
-    for (k, v) in &values {
-        let unit = crate::outcome::unit_implied_by_name(k).unwrap_or("1");
-        out.metric(format!("sampled.{k}"), *v, unit);
-    }
-    let o = &r.outcome;
-    out.flag("success", o.success);
-    out.metric(
-        "insertion_time_s",
-        o.insertion_time_s.unwrap_or(f64::NAN),
-        "s",
-    );
-    out.metric("peak_contact_force_n", o.peak_contact_force_n, "N");
-    out.metric(
-        "sustained_contact_force_n",
-        o.sustained_contact_force_n,
-        "N",
-    );
-    out.notes.push(format!(
-        "trial seed {seed}: {}; {}",
-        o.failure.as_deref().unwrap_or("inserted and seated"),
-        o.note
-    ));
+    let mut out = crate::sweep::trial_outcome(&config.name, seed, &values, &r.outcome);
     out.series
         .push(super::two_lug::insertion_series(&r.run, "trial"));
     Ok(out)

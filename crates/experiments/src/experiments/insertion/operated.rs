@@ -597,28 +597,7 @@ pub fn trial_detail(config: &ExperimentConfig, seed: u64) -> Result<Outcome, Run
     p.validate()?;
     let (case, values) = Case::draw(&p, seed)?;
     let r = run_case(&p, &case, true, (0.0, 1.0))?;
-    let mut out = Outcome::new(&config.name);
-    for (k, v) in &values {
-        out.metric(format!("sampled.{k}"), *v, sampled_unit(k));
-    }
-    let o = &r.outcome;
-    out.flag("success", o.success);
-    out.metric(
-        "insertion_time_s",
-        o.insertion_time_s.unwrap_or(f64::NAN),
-        "s",
-    );
-    out.metric("peak_contact_force_n", o.peak_contact_force_n, "N");
-    out.metric(
-        "sustained_contact_force_n",
-        o.sustained_contact_force_n,
-        "N",
-    );
-    out.notes.push(format!(
-        "trial seed {seed}: {}; {}",
-        o.failure.as_deref().unwrap_or("inserted and seated"),
-        o.note
-    ));
+    let mut out = crate::sweep::trial_outcome(&config.name, seed, &values, &r.outcome);
     out.series
         .push(super::plots::series_of(&r.record, "trial", 10));
     out.plots.push(super::plots::chart_plot(
@@ -632,14 +611,4 @@ pub fn trial_detail(config: &ExperimentConfig, seed: u64) -> Result<Outcome, Run
         &super::slot::attitude_chart(&p, &r.record),
     ));
     Ok(out)
-}
-
-/// The unit of a drawn value, by its name's unit token (`redraws` counts; the rest are
-/// ratios, coefficients or the side's sign).
-fn sampled_unit(name: &str) -> &'static str {
-    match crate::outcome::unit_implied_by_name(name) {
-        Some(u) => u,
-        None if name == "redraws" => "count",
-        None => "1",
-    }
 }
